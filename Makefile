@@ -1,31 +1,50 @@
-# One entry point for every check. `make check` is the README's test command and what CI runs.
+# One entry point for every check. `make check` is the README's test command and what CI runs
+# (`.ci/run`). On a fresh machine it needs only Rust, Python >= 3.11 with pip, and network
+# access to PyPI and crates.io: it installs the package and its pinned test tools itself.
 PYTHON ?= python3
 PIP := $(PYTHON) -m pip
+# Release everywhere: the extension, clippy and the Rust tests share one build of rapier2d.
+CARGO_PROFILE := --release
 
-.PHONY: check install fmt lint rust-test py-test bench
+.PHONY: check parity install lint rust-lint py-lint stubtest rust-test py-test fmt bench
 
-check: install lint rust-test py-test
+check: parity install lint rust-test py-test
 
-# Builds the extension (release) once and installs the package with its test tools.
+# The extension and the test build must resolve the same features, or rapier2d compiles twice.
+parity:
+	$(PYTHON) .ci/feature_parity.py
+
+# Builds the extension (maturin, release, into ./target) and installs ibsr with its test tools.
 install:
-	$(PIP) install --quiet --upgrade ".[test]"
+	$(PIP) install --quiet --disable-pip-version-check --root-user-action=ignore ".[test]"
+
+lint: rust-lint py-lint stubtest
+
+rust-lint:
+	cargo fmt --all -- --check
+	cargo clippy --workspace --all-targets $(CARGO_PROFILE) -- -D warnings
+
+py-lint:
+	$(PYTHON) -m ruff check python tests benches .ci
+	$(PYTHON) -m ruff format --check python tests benches .ci
+
+# The typed stubs must match the compiled module exactly.
+stubtest:
+	$(PYTHON) -m mypy.stubtest ibsr._core --allowlist .ci/stubtest-allowlist.txt
+
+# --workspace includes ibsr-py (a library without Rust tests) so that features unify exactly
+# as in the extension build above: the second build of rapier2d is then a no-op.
+rust-test:
+	cargo test --workspace $(CARGO_PROFILE)
+
+# pytest exits 5 when it collects nothing: make treats every non-zero exit as a failure, so
+# an empty run is never green.
+py-test:
+	$(PYTHON) -m pytest -q
 
 fmt:
 	cargo fmt --all
-
-lint:
-	cargo fmt --all -- --check
-	cargo clippy --workspace --all-targets --release -- -D warnings
-	$(PYTHON) -m ruff check python tests benches
-	$(PYTHON) -m ruff format --check python tests benches
-
-# --release shares the rapier build with the extension that `install` just built.
-rust-test:
-	cargo test --release
-
-# pytest exits 5 when it collects nothing: that is a failure here, never a pass.
-py-test:
-	$(PYTHON) -m pytest -q
+	$(PYTHON) -m ruff format python tests benches .ci
 
 bench:
 	cargo bench

@@ -1,5 +1,38 @@
-"""ibsr: reinforcement learning of mobile-robot navigation in unknown environments."""
+"""ibsr: reinforcement learning of mobile-robot navigation in unknown environments.
 
-from ibsr._core import __version__
+Tabular learners (Q-SR, TOSL-QBIASSR, TOSL-iBSR), a rapier2d simulator of a Pioneer 3-DX
+with 16 sonar cones, and Gymnasium environments over it. The algorithms run in Rust
+(``ibsr._core``); this package re-exports them and adds the Gymnasium layer.
+"""
 
-__all__ = ["__version__"]
+from ibsr._core import (
+    ActionOutOfRangeError,
+    ConfigError,
+    EnvError,
+    IbsrError,
+    InvalidFeaturesError,
+    InvalidParameterError,
+    PersistError,
+    SceneError,
+    ShapeMismatchError,
+    StateOutOfRangeError,
+    StateSpace,
+    StateSpaceSizeError,
+    __version__,
+)
+
+__all__ = [
+    "ActionOutOfRangeError",
+    "ConfigError",
+    "EnvError",
+    "IbsrError",
+    "InvalidFeaturesError",
+    "InvalidParameterError",
+    "PersistError",
+    "SceneError",
+    "ShapeMismatchError",
+    "StateOutOfRangeError",
+    "StateSpace",
+    "StateSpaceSizeError",
+    "__version__",
+]

@@ -1,9 +1,21 @@
 //! Python bindings of ibsr: the extension module `ibsr._core`.
+//!
+//! Thin wrappers only: every algorithm lives in `ibsr-core` (learning) or `ibsr-sim`
+//! (physics); this crate converts values, maps errors once (`errors`), and releases the GIL
+//! around every call that runs for long.
+#![warn(missing_docs)]
+
 use pyo3::prelude::*;
+
+mod convert;
+mod errors;
+mod space;
 
 /// The native core of the `ibsr` Python package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<space::PyStateSpace>()?;
     Ok(())
 }
