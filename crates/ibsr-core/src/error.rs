@@ -59,6 +59,23 @@ pub enum Error {
     /// An environment could not be stepped or reset (the message says why).
     #[error("environment error: {0}")]
     Env(String),
+    /// A file could not be read or written (the path and the operating system's reason).
+    #[error("I/O error on `{path}`: {reason}")]
+    Io {
+        /// The file concerned.
+        path: String,
+        /// What the operating system said.
+        reason: String,
+    },
+    /// A saved agent is truncated, corrupt, of another format version, or inconsistent.
+    #[error("invalid saved agent: {what}")]
+    InvalidFile {
+        /// What exactly was wrong (which field, which check).
+        what: String,
+    },
+    /// A configuration (JSON) could not be parsed.
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(String),
 }
 
 /// `Result` with [`Error`] as its error type.

@@ -43,6 +43,36 @@ impl Rng {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// The generator's full internal state (the four xoshiro256++ words), for saving.
+    pub fn state(&self) -> [u64; 4] {
+        // rand_xoshiro exposes its state only through serde; its serialised form is `{"s": [..]}`.
+        #[derive(serde::Deserialize)]
+        struct Words {
+            s: [u64; 4],
+        }
+        let value = serde_json::to_value(&self.0).expect("xoshiro state serialises");
+        serde_json::from_value::<Words>(value)
+            .expect("xoshiro state has four words")
+            .s
+    }
+
+    /// A generator continuing exactly from a state returned by [`Rng::state`].
+    /// The all-zero state (which xoshiro cannot leave) is rejected.
+    pub fn from_state(state: [u64; 4]) -> crate::Result<Self> {
+        if state == [0; 4] {
+            return Err(crate::Error::invalid(
+                "rng_state",
+                "[0, 0, 0, 0]",
+                "xoshiro256++ state must not be all zero",
+            ));
+        }
+        let mut bytes = [0u8; 32];
+        for (chunk, word) in bytes.chunks_exact_mut(8).zip(state) {
+            chunk.copy_from_slice(&word.to_le_bytes());
+        }
+        Ok(Rng(Xoshiro256PlusPlus::from_seed(bytes)))
+    }
+
     /// An independent stream for sub-task `index` (a run, an episode), derived from `seed`.
     pub fn derive(seed: u64, index: u64) -> Self {
         // SplitMix64 finaliser of (seed, index): distinct indices give unrelated streams.

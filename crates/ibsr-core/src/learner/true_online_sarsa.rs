@@ -1,0 +1,436 @@
+//! Tabular true online Sarsa(λ) with dutch traces (van Seijen et al., JMLR 17, 2016), the
+//! learner of TOSL-QBIASSR and TOSL-iBSR.
+
+use std::collections::VecDeque;
+
+use super::{alloc_table, check_q0, check_transition, table_len};
+use crate::error::{Error, Result, check_unit_interval};
+
+/// Below this, an exact-mode trace is dropped from the active set.
+///
+/// A trace `e < 1e-16` (half the relative precision of an `f64`) can add at most
+/// `α · |δ + Q − Q_old| · 1e-16 / (1 − γλ)` to its entry over the rest of the episode — the
+/// size of the rounding error that the entry's own sum already carries. Dropping it is what
+/// keeps the per-step cost bounded by the trace lifetime (≈ 175 steps at γλ = 0.81) instead
+/// of growing with the number of entries visited; the tests check that the result agrees
+/// with the dense linear algorithm to 1e-12.
+pub const NEGLIGIBLE_TRACE: f64 = 1e-16;
+
+/// How eligibility traces are kept.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum TraceMode {
+    /// The algorithm exactly as written: every trace decays by γλ and updates its entry until
+    /// it is negligible ([`NEGLIGIBLE_TRACE`]). The default.
+    #[default]
+    Exact,
+    /// The reference framework's truncation (RL-ROBOT): after each update, traces `≤ min_trace`
+    /// are zeroed, and so are the traces of every state that is not among the `max_states`
+    /// most recently visited distinct states. Faster, but no longer true online Sarsa(λ).
+    Truncated {
+        /// How many of the most recently visited distinct states keep their traces (≥ 1).
+        max_states: usize,
+        /// Traces at or below this value are zeroed (finite, ≥ 0).
+        min_trace: f64,
+    },
+}
+
+impl TraceMode {
+    /// The reference framework's setting: the 21 most recent states, traces ≤ 0.01 zeroed
+    /// (21 = ⌊ln 0.01 / ln 0.81⌋, the age at which a trace falls below 0.01 at γλ = 0.81).
+    pub const REFERENCE: TraceMode = TraceMode::Truncated {
+        max_states: 21,
+        min_trace: 0.01,
+    };
+
+    /// Checks the parameters of a truncated mode.
+    pub fn validate(&self) -> Result<()> {
+        if let TraceMode::Truncated {
+            max_states,
+            min_trace,
+        } = *self
+        {
+            if max_states == 0 {
+                return Err(Error::invalid("max_states", 0, "must be at least 1"));
+            }
+            crate::error::check_non_negative("min_trace", min_trace)?;
+        }
+        Ok(())
+    }
+}
+
+/// One active (non-zero) trace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Trace {
+    /// Flat table index `s · n_actions + a`.
+    index: usize,
+    state: usize,
+    action: usize,
+    value: f64,
+}
+
+/// Sentinel of `slot_of` for "no active trace".
+const NO_SLOT: u32 = u32::MAX;
+
+/// Tabular true online Sarsa(λ) (dutch traces), per step with `Q_t` read before the update:
+///
+/// ```text
+/// δ = r + γ Q_t(s',a') − Q_t(s,a)            (Q_t(s',a') = 0 if s' is terminal)
+/// e(x) ← γλ e(x) for every x ≠ (s,a);   e(s,a) ← (1−α) γλ e(s,a) + 1
+/// Q(x) += α (δ + Q_t(s,a) − Q_old) e(x) for every x;   Q(s,a) −= α (Q_t(s,a) − Q_old)
+/// Q_old ← Q_t(s',a')
+/// ```
+///
+/// which is the linear algorithm of van Seijen et al. (2016) with one-hot features. Only the
+/// non-zero traces are stored (a compact list plus a slot map), so a step costs time in
+/// proportion to the number of live traces, never to the table size. With λ = 0 it is
+/// one-step Sarsa. Traces and `Q_old` are reset by [`TrueOnlineSarsa::end_episode`].
+///
+/// ```
+/// use ibsr_core::learner::TrueOnlineSarsa;
+/// let mut learner = TrueOnlineSarsa::new(3, 2, 0.5, 1.0, 1.0)?;
+/// learner.update(0, 0, 0.0, 1, 1, false)?;
+/// learner.update(1, 1, 1.0, 2, 0, true)?; // the reward reaches (0, 0) through its trace
+/// assert!(learner.q()[0] > 0.0);
+/// learner.end_episode();
+/// # Ok::<(), ibsr_core::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrueOnlineSarsa {
+    n_states: usize,
+    n_actions: usize,
+    alpha: f64,
+    gamma: f64,
+    lambda: f64,
+    mode: TraceMode,
+    q: Vec<f64>,
+    q_old: f64,
+    traces: Vec<Trace>,
+    /// `slot_of[x]` = position of entry x's trace in `traces`, or [`NO_SLOT`].
+    slot_of: Vec<u32>,
+    /// Truncated mode: the most recently visited distinct states, most recent first.
+    recent: VecDeque<usize>,
+}
+
+impl TrueOnlineSarsa {
+    /// A learner with step size `alpha`, discount `gamma` and trace decay `lambda` (all in
+    /// `[0, 1]`), exact traces, Q initialised to 0.
+    pub fn new(
+        n_states: usize,
+        n_actions: usize,
+        alpha: f64,
+        gamma: f64,
+        lambda: f64,
+    ) -> Result<Self> {
+        check_unit_interval("alpha", alpha)?;
+        check_unit_interval("gamma", gamma)?;
+        check_unit_interval("lambda", lambda)?;
+        let len = table_len(n_states, n_actions)?;
+        if len > NO_SLOT as usize {
+            return Err(Error::InvalidSize(format!(
+                "{len} table entries exceed the {} that true online Sarsa's trace map indexes",
+                NO_SLOT
+            )));
+        }
+        let q = alloc_table(n_states, n_actions)?;
+        let mut slot_of = Vec::new();
+        slot_of.try_reserve_exact(len).map_err(|_| {
+            Error::InvalidSize(format!(
+                "a trace map of {len} entries does not fit in memory"
+            ))
+        })?;
+        slot_of.resize(len, NO_SLOT);
+        Ok(TrueOnlineSarsa {
+            n_states,
+            n_actions,
+            alpha,
+            gamma,
+            lambda,
+            mode: TraceMode::Exact,
+            q,
+            q_old: 0.0,
+            traces: Vec::new(),
+            slot_of,
+            recent: VecDeque::new(),
+        })
+    }
+
+    /// Replaces the initial table (row-major `n_states × n_actions`, finite values).
+    pub fn with_q0(mut self, q0: Vec<f64>) -> Result<Self> {
+        check_q0(&q0, self.n_states, self.n_actions)?;
+        self.q = q0;
+        Ok(self)
+    }
+
+    /// Selects how traces are kept (see [`TraceMode`]); [`TraceMode::Exact`] by default.
+    pub fn with_trace_mode(mut self, mode: TraceMode) -> Result<Self> {
+        mode.validate()?;
+        self.mode = mode;
+        self.end_episode();
+        Ok(self)
+    }
+
+    /// One update from `(s, a, r, s_next, a_next)`; `terminal` means `s_next` ends the
+    /// episode (its value is taken as 0).
+    pub fn update(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+    ) -> Result<()> {
+        self.update_with(s, a, r, s_next, a_next, terminal, |_, _, _| {})
+    }
+
+    /// [`TrueOnlineSarsa::update`], calling `on_change(state, action, new − old)` for every
+    /// table entry it changes (one per live trace).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn update_with(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+        mut on_change: impl FnMut(usize, usize, f64),
+    ) -> Result<()> {
+        check_transition(self.n_states, self.n_actions, s, a, r, s_next)?;
+        if a_next >= self.n_actions {
+            return Err(Error::ActionOutOfRange {
+                action: a_next,
+                n_actions: self.n_actions,
+            });
+        }
+        let n = self.n_actions;
+        let x = s * n + a;
+        let q_sa = self.q[x];
+        let q_next = if terminal {
+            0.0
+        } else {
+            self.q[s_next * n + a_next]
+        };
+        let delta = r + self.gamma * q_next - q_sa;
+        let decay = self.gamma * self.lambda;
+        let step = self.alpha * (delta + q_sa - self.q_old);
+
+        // The visited entry gets a trace slot (value 0 if new: its dutch update gives 1).
+        let visited = match self.slot_of[x] {
+            NO_SLOT => {
+                self.slot_of[x] = self.traces.len() as u32;
+                self.traces.push(Trace {
+                    index: x,
+                    state: s,
+                    action: a,
+                    value: 0.0,
+                });
+                self.traces.len() - 1
+            }
+            slot => slot as usize,
+        };
+        let visited_value = (1.0 - self.alpha) * decay * self.traces[visited].value + 1.0;
+        let floor = match self.mode {
+            TraceMode::Exact => NEGLIGIBLE_TRACE,
+            // `≤ min_trace` is zeroed: drop when value < next float above min_trace.
+            TraceMode::Truncated { min_trace, .. } => next_up(min_trace),
+        };
+
+        // One pass: decay, update Q, drop negligible traces. Walking backwards makes
+        // swap_remove safe (the element moved into slot j has already been processed).
+        let mut j = self.traces.len();
+        while j > 0 {
+            j -= 1;
+            let t = &mut self.traces[j];
+            t.value = if j == visited {
+                visited_value
+            } else {
+                t.value * decay
+            };
+            let old = self.q[t.index];
+            let new = old + step * t.value;
+            self.q[t.index] = new;
+            on_change(t.state, t.action, new - old);
+            if t.value < floor {
+                self.remove_trace(j);
+            }
+        }
+        // The correction of the visited entry.
+        let old = self.q[x];
+        let new = old - self.alpha * (q_sa - self.q_old);
+        self.q[x] = new;
+        on_change(s, a, new - old);
+        self.q_old = q_next;
+
+        if let TraceMode::Truncated { max_states, .. } = self.mode {
+            self.truncate_to_recent(s, max_states);
+        }
+        Ok(())
+    }
+
+    /// Truncated mode: `s` becomes the most recent state; traces of states pushed out of the
+    /// `max_states` most recent are zeroed.
+    fn truncate_to_recent(&mut self, s: usize, max_states: usize) {
+        if let Some(pos) = self.recent.iter().position(|&r| r == s) {
+            self.recent.remove(pos);
+        }
+        self.recent.push_front(s);
+        while self.recent.len() > max_states {
+            let evicted = self.recent.pop_back().expect("recent is non-empty");
+            let mut j = self.traces.len();
+            while j > 0 {
+                j -= 1;
+                if self.traces[j].state == evicted {
+                    self.remove_trace(j);
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn remove_trace(&mut self, j: usize) {
+        let removed = self.traces.swap_remove(j);
+        self.slot_of[removed.index] = NO_SLOT;
+        if let Some(moved) = self.traces.get(j) {
+            self.slot_of[moved.index] = j as u32;
+        }
+    }
+
+    /// Ends an episode: all traces and `Q_old` return to 0 (Q is kept).
+    pub fn end_episode(&mut self) {
+        for t in &self.traces {
+            self.slot_of[t.index] = NO_SLOT;
+        }
+        self.traces.clear();
+        self.recent.clear();
+        self.q_old = 0.0;
+    }
+
+    /// The table, row-major `n_states × n_actions`.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Replaces the table in place (same shape, finite values); used when loading an agent.
+    pub fn set_q(&mut self, q: Vec<f64>) -> Result<()> {
+        check_q0(&q, self.n_states, self.n_actions)?;
+        self.q = q;
+        Ok(())
+    }
+
+    /// The trace of table entry `state · n_actions + action` (0 if not active).
+    pub fn trace(&self, state: usize, action: usize) -> f64 {
+        match self.slot_of.get(state * self.n_actions + action) {
+            Some(&slot) if slot != NO_SLOT => self.traces[slot as usize].value,
+            _ => 0.0,
+        }
+    }
+
+    /// The live traces as `(flat index, value)`, in storage order.
+    pub fn active_traces(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.traces.iter().map(|t| (t.index, t.value))
+    }
+
+    /// Number of live traces (the per-step cost is proportional to it).
+    pub fn n_active_traces(&self) -> usize {
+        self.traces.len()
+    }
+
+    /// `Q_old`: the value `Q_t(s', a')` of the previous update (0 at an episode start).
+    pub fn q_old(&self) -> f64 {
+        self.q_old
+    }
+
+    /// Truncated mode: the most recent distinct states, most recent first.
+    pub fn recent_states(&self) -> impl Iterator<Item = usize> + '_ {
+        self.recent.iter().copied()
+    }
+
+    /// Restores the within-episode state saved from [`TrueOnlineSarsa::active_traces`],
+    /// [`TrueOnlineSarsa::q_old`] and [`TrueOnlineSarsa::recent_states`] (used by loading).
+    pub fn restore_episode_state(
+        &mut self,
+        q_old: f64,
+        traces: &[(usize, f64)],
+        recent: &[usize],
+    ) -> Result<()> {
+        if !q_old.is_finite() {
+            return Err(Error::invalid("q_old", q_old, "must be finite"));
+        }
+        self.end_episode();
+        for &(index, value) in traces {
+            if index >= self.q.len() || self.slot_of[index] != NO_SLOT {
+                self.end_episode();
+                return Err(Error::invalid(
+                    "trace index",
+                    index,
+                    "must be a distinct table index",
+                ));
+            }
+            if !value.is_finite() {
+                self.end_episode();
+                return Err(Error::invalid("trace value", value, "must be finite"));
+            }
+            self.slot_of[index] = self.traces.len() as u32;
+            self.traces.push(Trace {
+                index,
+                state: index / self.n_actions,
+                action: index % self.n_actions,
+                value,
+            });
+        }
+        for &s in recent {
+            if s >= self.n_states {
+                self.end_episode();
+                return Err(Error::StateOutOfRange {
+                    state: s,
+                    n_states: self.n_states,
+                });
+            }
+            self.recent.push_back(s);
+        }
+        self.q_old = q_old;
+        Ok(())
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.n_states
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+
+    /// Step size α.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// Discount γ.
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// Trace decay λ.
+    pub fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    /// How traces are kept.
+    pub fn trace_mode(&self) -> TraceMode {
+        self.mode
+    }
+}
+
+/// The smallest `f64` greater than `x` (for finite, non-negative `x`).
+fn next_up(x: f64) -> f64 {
+    if x == 0.0 {
+        f64::from_bits(1)
+    } else {
+        f64::from_bits(x.to_bits() + 1)
+    }
+}

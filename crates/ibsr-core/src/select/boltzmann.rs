@@ -1,0 +1,151 @@
+//! Boltzmann (softmax) selection, stable at every temperature.
+
+use crate::error::{Error, Result};
+use crate::rng::Rng;
+
+/// Checks a temperature: finite and `≥ 0` (0 means greedy).
+#[inline]
+pub fn check_temperature(temperature: f64) -> Result<f64> {
+    if temperature.is_finite() && temperature >= 0.0 {
+        Ok(temperature)
+    } else {
+        Err(Error::invalid(
+            "temperature",
+            temperature,
+            "must be a finite number >= 0",
+        ))
+    }
+}
+
+#[inline]
+fn check_scores(z: &[f64]) -> Result<f64> {
+    if z.is_empty() {
+        return Err(Error::ShapeMismatch {
+            name: "scores",
+            expected: "at least one value".into(),
+            actual: "0 values".into(),
+        });
+    }
+    let mut max = f64::NEG_INFINITY;
+    for &v in z {
+        if !v.is_finite() {
+            return Err(Error::invalid("scores", v, "every score must be finite"));
+        }
+        max = max.max(v);
+    }
+    Ok(max)
+}
+
+/// Writes the Boltzmann distribution `p_a ∝ exp((z_a − max z) / T)` into `out`.
+///
+/// `T = 0` is the greedy limit: probability spread evenly over the maximal scores. Shifting by
+/// `max z` keeps every exponent `≤ 0`, so nothing overflows whatever the scores; a difference
+/// that overflows to `−∞` (scores near ±f64::MAX) or an exponent that underflows
+/// (`T = 1e-300`) gives probability 0, never NaN; the maximal score always has weight 1, so
+/// the normaliser is `≥ 1`. Errors: `T < 0`, NaN or infinite; a non-finite score; `out` of
+/// another length than `z`.
+///
+/// ```
+/// let mut p = [0.0; 3];
+/// ibsr_core::select::boltzmann(&[1.0, 1.0, 0.0], 0.0, &mut p)?;
+/// assert_eq!(p, [0.5, 0.5, 0.0]);
+/// ibsr_core::select::boltzmann(&[1e308, -1e308, 0.0], 1e-300, &mut p)?;
+/// assert_eq!(p, [1.0, 0.0, 0.0]);
+/// # Ok::<(), ibsr_core::Error>(())
+/// ```
+pub fn boltzmann(z: &[f64], temperature: f64, out: &mut [f64]) -> Result<()> {
+    let t = check_temperature(temperature)?;
+    let max = check_scores(z)?;
+    if out.len() != z.len() {
+        return Err(Error::ShapeMismatch {
+            name: "out",
+            expected: format!("{} values", z.len()),
+            actual: format!("{} values", out.len()),
+        });
+    }
+    let sum = weights(z, max, t, out);
+    for p in out.iter_mut() {
+        *p /= sum;
+    }
+    Ok(())
+}
+
+/// Unnormalised weights into `out`; returns their sum (≥ 1).
+#[inline]
+fn weights(z: &[f64], max: f64, t: f64, out: &mut [f64]) -> f64 {
+    let mut sum = 0.0;
+    if t == 0.0 {
+        for (o, &v) in out.iter_mut().zip(z) {
+            *o = if v == max { 1.0 } else { 0.0 };
+            sum += *o;
+        }
+    } else {
+        let inv_t = 1.0 / t;
+        for (o, &v) in out.iter_mut().zip(z) {
+            // (v − max) ≤ 0; with 1/T = inf (T subnormal) 0·inf would be NaN, so the maximal
+            // scores are set to weight 1 explicitly.
+            *o = if v == max {
+                1.0
+            } else {
+                ((v - max) * inv_t).exp()
+            };
+            sum += *o;
+        }
+    }
+    sum
+}
+
+/// Draws an index with probability proportional to `weights` (non-negative, finite, sum > 0)
+/// using exactly one uniform draw.
+#[inline]
+pub fn sample(weights: &[f64], rng: &mut Rng) -> usize {
+    let total: f64 = weights.iter().sum();
+    let mut u = rng.uniform() * total;
+    let mut last_positive = 0;
+    for (i, &w) in weights.iter().enumerate() {
+        if w > 0.0 {
+            if u < w {
+                return i;
+            }
+            u -= w;
+            last_positive = i;
+        }
+    }
+    // Rounding left u ≥ 0 after the last weight: the last positive weight is the answer.
+    last_positive
+}
+
+/// Draws an action from `Boltzmann(z, T)` with one draw from `rng`; `scratch` (same length as
+/// `z`) receives the unnormalised weights. `T = 0` picks uniformly among the maximal scores.
+pub fn sample_boltzmann(
+    z: &[f64],
+    temperature: f64,
+    rng: &mut Rng,
+    scratch: &mut [f64],
+) -> Result<usize> {
+    let t = check_temperature(temperature)?;
+    let max = check_scores(z)?;
+    if scratch.len() != z.len() {
+        return Err(Error::ShapeMismatch {
+            name: "scratch",
+            expected: format!("{} values", z.len()),
+            actual: format!("{} values", scratch.len()),
+        });
+    }
+    weights(z, max, t, scratch);
+    Ok(sample(scratch, rng))
+}
+
+/// The index of the largest score, ties broken uniformly at random with one draw from `rng`.
+/// Errors on an empty or non-finite `z`.
+pub fn argmax_random_ties(z: &[f64], rng: &mut Rng) -> Result<usize> {
+    let max = check_scores(z)?;
+    let ties = z.iter().filter(|&&v| v == max).count();
+    let k = rng.below(ties);
+    Ok(z.iter()
+        .enumerate()
+        .filter(|&(_, &v)| v == max)
+        .nth(k)
+        .map(|(i, _)| i)
+        .expect("k < number of ties"))
+}

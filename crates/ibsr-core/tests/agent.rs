@@ -1,0 +1,403 @@
+//! Agents and the training loop: presets, validation, determinism, thread-independence of
+//! `run_many`, the goal modes, and that TOSL-iBSR actually learns the grid world.
+
+use ibsr_core::gridworld::GridWorld;
+use ibsr_core::select::{HeuristicSign, Selection};
+use ibsr_core::train::{GoalMode, TrainConfig, run_many, run_many_with_progress, run_seeds, train};
+use ibsr_core::{Agent, AgentConfig, Env, Error, LearnerKind, SelectorKind, StateSpace, TraceMode};
+
+/// The robot starts under a wall that the heuristic pulls it into: it must learn to go round.
+const CUP: &str = "\
+......G.....
+............
+..########..
+............
+............
+.....S......";
+
+fn cup() -> GridWorld {
+    GridWorld::parse(CUP).unwrap()
+}
+
+fn short(episodes: usize, steps: usize) -> TrainConfig {
+    TrainConfig {
+        episodes,
+        steps_per_episode: steps,
+        goal_mode: GoalMode::Latch { steps: 5 },
+        record_trajectory: false,
+        measure_time: false,
+        trap_steps: 20,
+    }
+}
+
+#[test]
+fn presets_have_the_paper_defaults() {
+    for name in AgentConfig::NAMES {
+        let c = AgentConfig::by_name(name).unwrap();
+        assert_eq!(c.name, name);
+        assert_eq!((c.alpha, c.gamma, c.lambda), (0.1, 0.9, 0.9));
+        assert_eq!(c.trace_mode, TraceMode::Exact);
+        c.validate().unwrap();
+        // JSON round trip.
+        assert_eq!(AgentConfig::from_json(&c.to_json()).unwrap(), c);
+    }
+    let q_sr = AgentConfig::q_sr();
+    assert_eq!(
+        (q_sr.learner, q_sr.selector, q_sr.temperature),
+        (LearnerKind::QLearning, SelectorKind::Boltzmann, 1.0)
+    );
+    let qb = AgentConfig::tosl_qbiassr();
+    assert_eq!(
+        (qb.learner, qb.selector, qb.lrle),
+        (LearnerKind::TrueOnlineSarsa, SelectorKind::QBiased, true)
+    );
+    let ib = AgentConfig::tosl_ibsr();
+    assert_eq!(
+        (ib.selector, ib.heuristic_sign, ib.selection),
+        (
+            SelectorKind::Informed,
+            HeuristicSign::Subtract,
+            Selection::Sample
+        )
+    );
+    assert!(matches!(
+        AgentConfig::by_name("sarsa"),
+        Err(Error::InvalidConfig(_))
+    ));
+    assert_eq!(AgentConfig::by_name("TOSL_iBSR").unwrap(), ib);
+}
+
+#[test]
+fn every_invalid_parameter_is_named() {
+    let cases: Vec<(&str, &str)> = vec![
+        (r#"{"alpha": 1.5}"#, "alpha"),
+        (r#"{"alpha": -0.1}"#, "alpha"),
+        (r#"{"gamma": 2}"#, "gamma"),
+        (r#"{"lambda": -1}"#, "lambda"),
+        (r#"{"temperature": -1}"#, "temperature"),
+        (r#"{"heuristic_weight": -2}"#, "heuristic_weight"),
+        (r#"{"t_max": -1}"#, "t_max"),
+        (r#"{"t_min": 5}"#, "t_min"),
+        (r#"{"epsilon": 1.5}"#, "epsilon"),
+        (
+            r#"{"trace_mode": {"truncated": {"max_states": 0, "min_trace": 0.01}}}"#,
+            "max_states",
+        ),
+        (
+            r#"{"trace_mode": {"truncated": {"max_states": 3, "min_trace": -0.01}}}"#,
+            "min_trace",
+        ),
+        (r#"{"lrle": true}"#, "lrle"),
+    ];
+    for (json, name) in cases {
+        match AgentConfig::tosl_ibsr().with_overrides_json(json) {
+            Err(Error::InvalidParameter { name: n, .. }) => assert_eq!(n, name, "{json}"),
+            other => panic!("{json}: expected InvalidParameter({name}), got {other:?}"),
+        }
+    }
+    match AgentConfig::tosl_qbiassr().with_overrides_json(r#"{"lrle_window": 0}"#) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "lrle_window"),
+        other => panic!("{other:?}"),
+    }
+    // Unknown fields, wrong types, non-objects, and NaN (not JSON) are configuration errors.
+    for json in [
+        r#"{"alpah": 0.1}"#,
+        r#"{"alpha": "high"}"#,
+        "[1]",
+        r#"{"alpha": NaN}"#,
+    ] {
+        assert!(
+            matches!(
+                AgentConfig::q_sr().with_overrides_json(json),
+                Err(Error::InvalidConfig(_))
+            ),
+            "{json}"
+        );
+    }
+    // NaN set directly in Rust.
+    let mut c = AgentConfig::q_sr();
+    c.gamma = f64::NAN;
+    assert!(matches!(
+        c.validate(),
+        Err(Error::InvalidParameter { name: "gamma", .. })
+    ));
+    let space = StateSpace::new(vec![3]).unwrap();
+    assert!(matches!(
+        Agent::new(&c, &space, 2, 0),
+        Err(Error::InvalidParameter { name: "gamma", .. })
+    ));
+    c.gamma = 0.9;
+    c.initial_q = f64::INFINITY;
+    assert!(matches!(
+        Agent::new(&c, &space, 2, 0),
+        Err(Error::InvalidParameter {
+            name: "initial_q",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn act_and_learn_reject_bad_indices() {
+    let space = StateSpace::new(vec![3, 2]).unwrap();
+    let mut agent = Agent::new(&AgentConfig::tosl_ibsr(), &space, 4, 1).unwrap();
+    assert!(matches!(
+        agent.act(6, &[0.0; 4]),
+        Err(Error::StateOutOfRange { state: 6, .. })
+    ));
+    assert!(matches!(
+        agent.act(0, &[0.0; 3]),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    assert!(matches!(
+        agent.act(0, &[0.0, f64::NAN, 0.0, 0.0]),
+        Err(Error::InvalidParameter { .. })
+    ));
+    assert!(matches!(
+        agent.learn(0, 4, 0.0, 1, 0, false),
+        Err(Error::ActionOutOfRange { .. })
+    ));
+    assert!(matches!(
+        agent.learn(0, 0, 0.0, 9, 0, false),
+        Err(Error::StateOutOfRange { .. })
+    ));
+    // Non-informed agents ignore the heuristic.
+    let mut q_sr = Agent::new(&AgentConfig::q_sr(), &space, 4, 1).unwrap();
+    assert!(q_sr.act(0, &[]).unwrap() < 4);
+}
+
+#[test]
+fn informed_selection_follows_the_heuristic() {
+    // With Q = 0 and argmax, the action of smallest I is chosen; with the paper's sign, the
+    // largest.
+    let space = StateSpace::new(vec![1]).unwrap();
+    let h = [3.0, 1.0, 2.0];
+    let mut c = AgentConfig::tosl_ibsr();
+    c.selection = Selection::Argmax;
+    let mut agent = Agent::new(&c, &space, 3, 0).unwrap();
+    assert_eq!(agent.act(0, &h).unwrap(), 1);
+    c.heuristic_sign = HeuristicSign::PaperLiteral;
+    let mut agent = Agent::new(&c, &space, 3, 0).unwrap();
+    assert_eq!(agent.act(0, &h).unwrap(), 0);
+    // Annealing runs per act (T ← T (1 − ε) from T_max) and resets per episode.
+    assert_eq!(agent.temperature(), c.t_max * (1.0 - c.epsilon));
+    agent.act(0, &h).unwrap();
+    assert_eq!(
+        agent.temperature(),
+        c.t_max * (1.0 - c.epsilon) * (1.0 - c.epsilon)
+    );
+    agent.begin_episode();
+    assert_eq!(agent.temperature(), c.t_max);
+}
+
+#[test]
+fn identical_seeds_give_identical_runs() {
+    for config in [
+        AgentConfig::q_sr(),
+        AgentConfig::tosl_qbiassr(),
+        AgentConfig::tosl_ibsr(),
+    ] {
+        let run = |seed| {
+            let mut env = cup();
+            let mut agent = Agent::new(&config, env.state_space(), 9, seed).unwrap();
+            let rec = train(&mut env, &mut agent, &short(3, 300), seed).unwrap();
+            (agent.q().to_vec(), rec)
+        };
+        let (q1, r1) = run(5);
+        let (q2, r2) = run(5);
+        assert_eq!(q1, q2);
+        assert_eq!(r1, r2);
+        let (q3, _) = run(6);
+        assert_ne!(
+            q1, q3,
+            "{}: another seed should explore differently",
+            config.name
+        );
+    }
+}
+
+#[test]
+fn timing_changes_no_result() {
+    let config = AgentConfig::tosl_ibsr();
+    let run = |measure_time| {
+        let mut env = cup();
+        let mut agent = Agent::new(&config, env.state_space(), 9, 3).unwrap();
+        let mut tc = short(2, 400);
+        tc.measure_time = measure_time;
+        let rec = train(&mut env, &mut agent, &tc, 3).unwrap();
+        (
+            agent.q().to_vec(),
+            rec.rewards,
+            rec.episode_stats,
+            rec.timing,
+        )
+    };
+    let (q1, r1, s1, t1) = run(true);
+    let (q2, r2, s2, t2) = run(false);
+    assert_eq!((q1, r1, s1), (q2, r2, s2));
+    assert!(t1.total_seconds > 0.0 && t1.learner_seconds > 0.0);
+    assert_eq!(t2.total_seconds, 0.0);
+    assert_eq!(t1.steps, t2.steps);
+}
+
+#[test]
+fn run_many_is_independent_of_threads() {
+    let config = AgentConfig::tosl_qbiassr();
+    let tc = short(2, 200);
+    let one = run_many(5, 42, 1, |_| Ok(cup()), &config, &tc).unwrap();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let two = run_many_with_progress(5, 42, 2, |_| Ok(cup()), &config, &tc, &|n| {
+        finished.fetch_max(n, std::sync::atomic::Ordering::Relaxed);
+    })
+    .unwrap();
+    assert_eq!(one, two);
+    assert_eq!(finished.into_inner(), 5);
+    // Run i is reproducible alone with run_seeds.
+    let (train_seed, agent_seed) = run_seeds(42, 3);
+    let mut env = cup();
+    let mut agent = Agent::new(&config, env.state_space(), 9, agent_seed).unwrap();
+    assert_eq!(
+        train(&mut env, &mut agent, &tc, train_seed).unwrap(),
+        one[3]
+    );
+    // Runs differ from each other.
+    assert_ne!(one[0].rewards, one[1].rewards);
+    // An environment error is reported, not a panic.
+    let err = run_many(
+        3,
+        1,
+        2,
+        |i| {
+            if i == 1 {
+                Err(Error::Env("no".into()))
+            } else {
+                Ok(cup())
+            }
+        },
+        &config,
+        &tc,
+    );
+    assert!(matches!(err, Err(Error::Env(_))));
+}
+
+#[test]
+fn record_shapes_and_running_mean() {
+    let mut env = cup();
+    let mut agent = Agent::new(&AgentConfig::tosl_ibsr(), env.state_space(), 9, 1).unwrap();
+    let mut tc = short(3, 250);
+    tc.record_trajectory = true;
+    let rec = train(&mut env, &mut agent, &tc, 1).unwrap();
+    assert_eq!(rec.rewards.len(), 750);
+    assert_eq!(rec.average_reward.len(), 750);
+    for e in 0..3 {
+        let r = rec.episode_rewards(e);
+        let avg = rec.episode_average_reward(e);
+        for t in [0, 10, 249] {
+            let mean = r[..=t].iter().sum::<f64>() / (t + 1) as f64;
+            assert!((avg[t] - mean).abs() < 1e-12);
+        }
+        let st = &rec.episode_stats[e];
+        assert_eq!(st.collisions, r.iter().filter(|&&x| x == -10.0).count());
+        let traj = &rec.trajectories.as_ref().unwrap()[e];
+        assert_eq!(traj.actions.len(), st.learning_steps);
+        assert_eq!(traj.positions.len(), st.learning_steps + 1);
+        // Path length: 0.5 m per straight move, 0.5·√2 per diagonal one, 0 for a bump or stay.
+        let len: f64 = traj
+            .positions
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum();
+        assert!((len - st.path_length).abs() < 1e-9);
+        if let Some(g) = st.first_goal_step {
+            // Latch: after more than 5 consecutive goal steps, +R for the rest of the episode.
+            assert!(r[g..].iter().take(6).all(|&x| x == 10.0));
+            assert!(st.learning_steps < 250);
+            assert!(r[st.learning_steps..].iter().all(|&x| x == 10.0));
+        }
+    }
+}
+
+#[test]
+fn restart_mode_returns_to_start() {
+    let mut env = GridWorld::parse("S.G").unwrap();
+    let mut c = AgentConfig::tosl_ibsr();
+    c.selection = Selection::Argmax; // heads E at once: goal every 2 steps
+    let mut agent = Agent::new(&c, env.state_space(), 9, 1).unwrap();
+    let mut tc = short(1, 10);
+    tc.goal_mode = GoalMode::Restart;
+    tc.record_trajectory = true;
+    let rec = train(&mut env, &mut agent, &tc, 1).unwrap();
+    assert_eq!(
+        rec.rewards,
+        vec![0.0, 10.0, 0.0, 10.0, 0.0, 10.0, 0.0, 10.0, 0.0, 10.0]
+    );
+    assert_eq!(rec.episode_stats[0].first_goal_step, Some(1));
+    assert_eq!(rec.episode_stats[0].goal_steps, 5);
+    assert_eq!(rec.episode_stats[0].learning_steps, 10);
+}
+
+#[test]
+fn argmax_stay_trap_is_detected() {
+    // Paper-literal sign with argmax: the agent prefers the farthest neighbour; in a corridor
+    // against the west edge with the goal east, "W" bumps (−10), so Q(W) drops and the next
+    // farthest ... until "stay" (Q = 0, the current distance) wins for ever: a trap.
+    let mut env = GridWorld::parse("S.......G").unwrap();
+    let mut c = AgentConfig::tosl_ibsr();
+    c.selection = Selection::Argmax;
+    c.heuristic_sign = HeuristicSign::PaperLiteral;
+    let mut agent = Agent::new(&c, env.state_space(), 9, 1).unwrap();
+    let rec = train(&mut env, &mut agent, &short(1, 500), 1).unwrap();
+    assert!(
+        rec.episode_stats[0].trap_count >= 1,
+        "{:?}",
+        rec.episode_stats[0]
+    );
+    assert!(!rec.episode_stats[0].goal_reached);
+}
+
+/// A wall blocks the straight line from start to goal.
+const WALL: &str = "\
+..........G.
+.......#....
+.......#....
+.......#....
+.......#....
+.......#....
+............
+S...........";
+
+/// TOSL-iBSR learns: over 10 seeds, the first arrival at the goal comes sooner in the last
+/// episodes than in the first, and collisions fall.
+#[test]
+fn tosl_ibsr_learns_the_grid_world() {
+    let tc = short(6, 1000);
+    let grid = || GridWorld::parse(WALL);
+    let records = run_many(10, 7, 2, |_| grid(), &AgentConfig::tosl_ibsr(), &tc).unwrap();
+    let mean_first = |e: usize| {
+        records
+            .iter()
+            .map(|r| r.episode_stats[e].first_goal_step.unwrap_or(1000) as f64)
+            .sum::<f64>()
+            / records.len() as f64
+    };
+    let mean_coll = |e: usize| {
+        records
+            .iter()
+            .map(|r| r.episode_stats[e].collisions as f64)
+            .sum::<f64>()
+            / 10.0
+    };
+    let first = mean_first(0);
+    let late = (mean_first(4) + mean_first(5)) / 2.0;
+    assert!(
+        late < 0.75 * first,
+        "first episode {first}, last episodes {late}"
+    );
+    assert!(
+        mean_coll(5) < 0.25 * mean_coll(0),
+        "{} vs {}",
+        mean_coll(5),
+        mean_coll(0)
+    );
+    assert!(records.iter().all(|r| r.episode_stats[5].goal_reached));
+}

@@ -1,0 +1,197 @@
+//! Boltzmann selection stays finite and normalised at every temperature and scale, rejects
+//! bad temperatures, and samples with the right frequencies. LRLE and annealing follow their
+//! formulas on hand-computed sequences.
+
+use ibsr_core::select::{Annealing, Lrle, argmax_random_ties, boltzmann, sample_boltzmann};
+use ibsr_core::{Error, Rng};
+use proptest::prelude::*;
+
+fn assert_distribution(p: &[f64]) {
+    assert!(p.iter().all(|v| v.is_finite() && *v >= 0.0), "{p:?}");
+    assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12, "{p:?}");
+}
+
+#[test]
+fn extreme_scores_and_temperatures() {
+    let cases: &[&[f64]] = &[
+        &[1e308, -1e308, 0.0],
+        &[f64::MAX, f64::MAX, f64::MAX],
+        &[-f64::MAX, f64::MAX],
+        &[1e-300, 2e-300, 0.0],
+        &[5.0; 9],
+        &[0.0],
+        &[-1e200, -1e200 + 1e190],
+    ];
+    let temps = [0.0, 1e-300, 5e-324, 1e-10, 1.0, 1e10, 1e300, f64::MAX];
+    for z in cases {
+        for &t in &temps {
+            let mut p = vec![0.0; z.len()];
+            boltzmann(z, t, &mut p).unwrap();
+            assert_distribution(&p);
+        }
+    }
+    // Equal scores: uniform at every temperature, including 0.
+    let mut p = [0.0; 4];
+    for t in [0.0, 1e-300, 1.0, 1e300] {
+        boltzmann(&[3.0; 4], t, &mut p).unwrap();
+        assert_eq!(p, [0.25; 4]);
+    }
+    // T = 0: greedy over the ties.
+    boltzmann(&[1.0, 3.0, 3.0, -2.0], 0.0, &mut p).unwrap();
+    assert_eq!(p, [0.0, 0.5, 0.5, 0.0]);
+    // Known value: p ∝ (1, e^-1).
+    let mut p2 = [0.0; 2];
+    boltzmann(&[1.0, 0.0], 1.0, &mut p2).unwrap();
+    let e = (-1.0f64).exp();
+    assert!((p2[0] - 1.0 / (1.0 + e)).abs() < 1e-15);
+}
+
+#[test]
+fn bad_temperatures_and_scores_are_rejected() {
+    let mut p = [0.0; 2];
+    for t in [-1.0, -1e-300, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert!(matches!(
+            boltzmann(&[0.0, 1.0], t, &mut p),
+            Err(Error::InvalidParameter {
+                name: "temperature",
+                ..
+            })
+        ));
+        assert!(sample_boltzmann(&[0.0, 1.0], t, &mut Rng::new(0), &mut p).is_err());
+    }
+    assert!(boltzmann(&[0.0, f64::NAN], 1.0, &mut p).is_err());
+    assert!(boltzmann(&[0.0, f64::INFINITY], 1.0, &mut p).is_err());
+    assert!(boltzmann(&[], 1.0, &mut []).is_err());
+    assert!(matches!(
+        boltzmann(&[0.0, 1.0, 2.0], 1.0, &mut p),
+        Err(Error::ShapeMismatch { .. })
+    ));
+}
+
+proptest! {
+    #[test]
+    fn always_a_distribution(
+        z in prop::collection::vec(-1e308f64..1e308, 1..12),
+        t in prop_oneof![Just(0.0), 0.0f64..1e-300, 0.0f64..1e3, 0.0f64..f64::MAX],
+    ) {
+        let mut p = vec![0.0; z.len()];
+        boltzmann(&z, t, &mut p).unwrap();
+        prop_assert!(p.iter().all(|v| v.is_finite() && *v >= 0.0));
+        prop_assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // The maximal score always has the largest probability.
+        let imax = z.iter().enumerate().fold(0, |m, (i, v)| if *v > z[m] { i } else { m });
+        prop_assert!(p.iter().all(|&v| v <= p[imax]));
+    }
+}
+
+/// Pearson's chi-square of sampled counts against the probabilities; with 4 degrees of
+/// freedom the 0.999 quantile is 18.47.
+#[test]
+fn sample_frequencies_match_probabilities() {
+    let z = [0.5, -1.0, 2.0, 0.0, 1.0];
+    let t = 0.8;
+    let mut p = [0.0; 5];
+    boltzmann(&z, t, &mut p).unwrap();
+    let mut rng = Rng::new(12345);
+    let mut scratch = [0.0; 5];
+    let n = 200_000;
+    let mut counts = [0usize; 5];
+    for _ in 0..n {
+        counts[sample_boltzmann(&z, t, &mut rng, &mut scratch).unwrap()] += 1;
+    }
+    let chi2: f64 = counts
+        .iter()
+        .zip(&p)
+        .map(|(&c, &pi)| {
+            let e = pi * n as f64;
+            (c as f64 - e).powi(2) / e
+        })
+        .sum();
+    assert!(chi2 < 18.47, "chi2 = {chi2}, counts {counts:?}, p {p:?}");
+}
+
+#[test]
+fn greedy_ties_are_uniform_and_seeded() {
+    let z = [1.0, 5.0, 5.0, 5.0];
+    let mut counts = [0usize; 4];
+    let mut rng = Rng::new(9);
+    let mut scratch = [0.0; 4];
+    for _ in 0..30_000 {
+        counts[sample_boltzmann(&z, 0.0, &mut rng, &mut scratch).unwrap()] += 1;
+        counts[argmax_random_ties(&z, &mut rng).unwrap()] += 1;
+    }
+    assert_eq!(counts[0], 0);
+    // Each of 3 ties expects 20 000 of 60 000; chi-square with 2 dof, 0.999 quantile 13.8.
+    let chi2: f64 = counts[1..]
+        .iter()
+        .map(|&c| (c as f64 - 20_000.0).powi(2) / 20_000.0)
+        .sum();
+    assert!(chi2 < 13.8, "{counts:?}");
+    // Same seed, same choices.
+    let draw = |seed| {
+        let mut rng = Rng::new(seed);
+        (0..50)
+            .map(|_| argmax_random_ties(&z, &mut rng).unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(draw(4), draw(4));
+}
+
+#[test]
+fn lrle_window_formula() {
+    // ⌊ln 0.01 / ln 0.81⌋ = ⌊21.85⌋ = 21
+    assert_eq!(Lrle::window_for(0.9, 0.9, 1024), 21);
+    assert_eq!(Lrle::window_for(0.9, 0.9, 40), 10); // clipped to n_states / 4
+    assert_eq!(Lrle::window_for(0.5, 0.5, 1024), 4); // ⌊3.32⌋ → at least 4
+    assert_eq!(Lrle::window_for(0.0, 0.9, 1024), 4);
+    assert_eq!(Lrle::window_for(1.0, 1.0, 1024), 256);
+    assert_eq!(Lrle::window_for(1.0, 1.0, 8), 4);
+}
+
+/// A hand-computed sequence with L = 4, T0 = 1.
+#[test]
+fn lrle_raises_and_resets_exactly() {
+    let mut l = Lrle::new(4, 1.0).unwrap();
+    // Fewer than L steps recorded: T0 whatever the states.
+    for _ in 0..3 {
+        l.record(1, 0.0).unwrap();
+        assert_eq!(l.temperature_for(1), 1.0);
+    }
+    l.record(2, 0.0).unwrap(); // window [1, 1, 1, 2]: 2 distinct, ratio 2 — not > 2
+    assert_eq!(l.temperature_for(1), 1.0);
+    l.record(1, 0.0).unwrap(); // window [1, 1, 2, 1]: ratio 2 again
+    assert_eq!(l.temperature_for(1), 1.0);
+    l.record(1, -1.0).unwrap(); // [1, 2, 1, 1]
+    l.record(1, 0.0).unwrap(); // [2, 1, 1, 1]
+    l.record(1, 0.0).unwrap(); // [1, 1, 1, 1]: ratio 4, mean −0.25 ≤ 0 → T = 1 + 1
+    assert_eq!(l.temperature_for(1), 2.0);
+    assert_eq!(l.temperature_for(1), 3.0); // still looping: raised again
+    assert_eq!(l.temperature_for(5), 1.0); // 5 not in the window: back to T0
+    assert_eq!(l.temperature_for(1), 2.0);
+    l.record(1, 4.0).unwrap(); // [1, 1, 1, 1], rewards −1, 0, 0, 4: mean 0.75 > 0
+    assert_eq!(l.temperature_for(1), 1.0);
+    // The cap at 50.
+    let mut l = Lrle::new(8, 49.0).unwrap();
+    for _ in 0..8 {
+        l.record(3, 0.0).unwrap();
+    }
+    assert_eq!(l.temperature_for(3), 50.0); // 49 + 0.25 · 8 = 51 → 50
+    assert_eq!(l.temperature_for(3), 50.0);
+    l.reset();
+    assert_eq!(l.temperature(), 49.0);
+    assert_eq!(l.temperature_for(3), 49.0);
+    assert!(Lrle::new(0, 1.0).is_err());
+    assert!(Lrle::new(4, -1.0).is_err());
+}
+
+#[test]
+fn annealing_sequence() {
+    let mut a = Annealing::new(2.0, 0.5, 0.25).unwrap();
+    let seq: Vec<f64> = (0..5).map(|_| a.step()).collect();
+    assert_eq!(seq, vec![1.5, 1.125, 0.84375, 0.6328125, 0.5]);
+    a.reset();
+    assert_eq!(a.temperature(), 2.0);
+    assert!(Annealing::new(1.0, 2.0, 0.1).is_err());
+    assert!(Annealing::new(1.0, 0.1, 1.5).is_err());
+    assert!(Annealing::new(f64::NAN, 0.1, 0.1).is_err());
+}

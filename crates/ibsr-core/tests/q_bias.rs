@@ -1,0 +1,113 @@
+//! The Q-bias against its definition, by brute force over all states; the incremental
+//! structure against the naive one after long sequences of learner updates.
+
+use ibsr_core::learner::TrueOnlineSarsa;
+use ibsr_core::select::{QBias, q_bias};
+use ibsr_core::{Rng, StateSpace};
+use proptest::prelude::*;
+
+/// bias(s) = (1/n) Σ_i mean over SQ(s, x_i) of Q(ss, ·), where SQ(s, x_i) is found by
+/// enumerating every state and keeping those that agree with s on all inputs but x_i.
+fn brute_force(space: &StateSpace, q: &[f64], n_actions: usize, s: usize) -> Vec<f64> {
+    let fs = space.features(s).unwrap();
+    let n = space.n_inputs();
+    let mut out = vec![0.0; n_actions];
+    for i in 0..n {
+        let members: Vec<usize> = (0..space.n_states())
+            .filter(|&ss| {
+                let f = space.features(ss).unwrap();
+                (0..n).all(|j| j == i || f[j] == fs[j])
+            })
+            .collect();
+        assert_eq!(members.len(), space.sizes()[i]);
+        for a in 0..n_actions {
+            let mean =
+                members.iter().map(|&ss| q[ss * n_actions + a]).sum::<f64>() / members.len() as f64;
+            out[a] += mean / n as f64;
+        }
+    }
+    out
+}
+
+fn close(x: &[f64], y: &[f64], tol: f64) -> bool {
+    x.iter()
+        .zip(y)
+        .all(|(a, b)| (a - b).abs() <= tol * (1.0 + b.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(100))]
+
+    #[test]
+    fn naive_bias_is_the_definition(
+        sizes in prop::collection::vec(1usize..5, 1..4),
+        n_actions in 1usize..20,
+        seed in any::<u64>(),
+    ) {
+        let space = StateSpace::new(sizes).unwrap();
+        let mut rng = Rng::new(seed);
+        let q: Vec<f64> = (0..space.n_states() * n_actions).map(|_| rng.normal() * 3.0).collect();
+        let mut out = vec![0.0; n_actions];
+        for s in 0..space.n_states() {
+            q_bias(&space, &q, n_actions, s, &mut out).unwrap();
+            prop_assert!(close(&out, &brute_force(&space, &q, n_actions, s), 1e-12));
+        }
+    }
+
+    /// Every threshold (all inputs incremental, some, none) agrees with the naive bias after
+    /// a long stream of true online Sarsa updates reported through the change callback.
+    #[test]
+    fn incremental_equals_naive_after_updates(
+        sizes in prop::collection::vec(1usize..7, 1..4),
+        threshold in 0usize..7,
+        seed in any::<u64>(),
+    ) {
+        let space = StateSpace::new(sizes).unwrap();
+        let n_actions = 3;
+        let mut rng = Rng::new(seed);
+        let q0: Vec<f64> = (0..space.n_states() * n_actions).map(|_| rng.normal()).collect();
+        let mut learner = TrueOnlineSarsa::new(space.n_states(), n_actions, 0.3, 0.9, 0.9)
+            .unwrap()
+            .with_q0(q0)
+            .unwrap();
+        let mut bias = QBias::with_naive_max_size(&space, n_actions, learner.q(), threshold).unwrap();
+        let (mut s, mut a) = (0, 0);
+        let (mut fast, mut slow) = (vec![0.0; n_actions], vec![0.0; n_actions]);
+        for step in 0..3000 {
+            let (s2, a2) = (rng.below(space.n_states()), rng.below(n_actions));
+            let r = rng.uniform() * 20.0 - 10.0;
+            learner
+                .update_with(s, a, r, s2, a2, false, |st, ac, d| bias.on_change(st, ac, d))
+                .unwrap();
+            if step % 97 == 0 {
+                learner.end_episode();
+            }
+            bias.bias(learner.q(), s2, &mut fast).unwrap();
+            q_bias(&space, learner.q(), n_actions, s2, &mut slow).unwrap();
+            prop_assert!(close(&fast, &slow, 1e-9), "{fast:?} vs {slow:?}");
+            (s, a) = (s2, a2);
+        }
+        for st in 0..space.n_states() {
+            bias.bias(learner.q(), st, &mut fast).unwrap();
+            prop_assert!(close(&fast, &brute_force(&space, learner.q(), n_actions, st), 1e-9));
+        }
+    }
+}
+
+#[test]
+fn large_inputs_use_marginal_sums() {
+    let space = StateSpace::new(vec![100, 3, 50]).unwrap();
+    let q = vec![0.0; space.n_states() * 2];
+    let bias = QBias::new(&space, 2, &q).unwrap();
+    assert_eq!(bias.incremental_inputs(), vec![0, 2]);
+}
+
+#[test]
+fn shape_errors() {
+    let space = StateSpace::new(vec![2, 2]).unwrap();
+    let mut out = [0.0; 2];
+    assert!(q_bias(&space, &[0.0; 7], 2, 0, &mut out).is_err());
+    assert!(q_bias(&space, &[0.0; 8], 2, 4, &mut out).is_err());
+    assert!(q_bias(&space, &[0.0; 8], 2, 0, &mut [0.0; 3]).is_err());
+    assert!(QBias::new(&space, 2, &[0.0; 6]).is_err());
+}

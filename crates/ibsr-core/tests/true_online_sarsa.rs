@@ -1,0 +1,353 @@
+//! True online Sarsa(λ) against independent implementations written here: the linear
+//! algorithm of van Seijen et al. (2016, Algorithm "true online Sarsa(λ)") over one-hot
+//! features with dense θ and e, one-step Sarsa, and a dense version of the truncation.
+
+use ibsr_core::learner::{TraceMode, TrueOnlineSarsa};
+use ibsr_core::{Error, Rng};
+use proptest::prelude::*;
+
+/// One transition of a stream; `end` closes the episode after it.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    s: usize,
+    a: usize,
+    r: f64,
+    s_next: usize,
+    a_next: usize,
+    terminal: bool,
+    end: bool,
+}
+
+/// A random stream of episodes that chain (s' of one step is s of the next).
+fn stream(rng: &mut Rng, n_states: usize, n_actions: usize, len: usize) -> Vec<Step> {
+    let mut out = Vec::with_capacity(len);
+    let (mut s, mut a) = (rng.below(n_states), rng.below(n_actions));
+    for i in 0..len {
+        let s_next = rng.below(n_states);
+        let a_next = rng.below(n_actions);
+        let end = rng.uniform() < 0.05 || i + 1 == len;
+        let terminal = end && rng.uniform() < 0.7;
+        out.push(Step {
+            s,
+            a,
+            r: rng.uniform() * 20.0 - 10.0,
+            s_next,
+            a_next,
+            terminal,
+            end,
+        });
+        if end {
+            s = rng.below(n_states);
+            a = rng.below(n_actions);
+        } else {
+            s = s_next;
+            a = a_next;
+        }
+    }
+    out
+}
+
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(a, b)| a * b).sum()
+}
+
+/// The linear true online Sarsa(λ) with feature vectors φ(s, a) = one-hot, dense θ and e.
+/// `truncate` applies the reference framework's truncation after each step (dense).
+fn linear_reference(
+    n_states: usize,
+    n_actions: usize,
+    (alpha, gamma, lambda): (f64, f64, f64),
+    theta0: &[f64],
+    steps: &[Step],
+    truncate: Option<(usize, f64)>,
+) -> Vec<f64> {
+    let n = n_states * n_actions;
+    let mut theta = theta0.to_vec();
+    let mut e = vec![0.0; n];
+    let mut q_old = 0.0;
+    let mut recent: Vec<usize> = Vec::new();
+    let phi = |s: usize, a: usize| {
+        let mut v = vec![0.0; n];
+        v[s * n_actions + a] = 1.0;
+        v
+    };
+    for st in steps {
+        let f = phi(st.s, st.a);
+        let f_next = if st.terminal {
+            vec![0.0; n]
+        } else {
+            phi(st.s_next, st.a_next)
+        };
+        let q = dot(&theta, &f);
+        let q_next = dot(&theta, &f_next);
+        let delta = st.r + gamma * q_next - q;
+        let e_phi = dot(&e, &f);
+        for i in 0..n {
+            e[i] = gamma * lambda * e[i] + f[i] - alpha * gamma * lambda * e_phi * f[i];
+        }
+        for i in 0..n {
+            theta[i] += alpha * (delta + q - q_old) * e[i] - alpha * (q - q_old) * f[i];
+        }
+        q_old = q_next;
+        if let Some((max_states, min_trace)) = truncate {
+            for v in e.iter_mut() {
+                if *v <= min_trace {
+                    *v = 0.0;
+                }
+            }
+            recent.retain(|&x| x != st.s);
+            recent.insert(0, st.s);
+            recent.truncate(max_states);
+            for (i, v) in e.iter_mut().enumerate() {
+                if !recent.contains(&(i / n_actions)) {
+                    *v = 0.0;
+                }
+            }
+        }
+        if st.end {
+            e.fill(0.0);
+            q_old = 0.0;
+            recent.clear();
+        }
+    }
+    theta
+}
+
+fn run_learner(mut learner: TrueOnlineSarsa, steps: &[Step]) -> Vec<f64> {
+    for st in steps {
+        learner
+            .update(st.s, st.a, st.r, st.s_next, st.a_next, st.terminal)
+            .unwrap();
+        if st.end {
+            learner.end_episode();
+        }
+    }
+    learner.q().to_vec()
+}
+
+fn max_abs_diff(x: &[f64], y: &[f64]) -> f64 {
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Exact mode equals the linear algorithm to 1e-12 for random α, γ, λ, Q0 and streams.
+    #[test]
+    fn exact_equals_linear_form(
+        seed in any::<u64>(),
+        n_states in 1usize..6,
+        n_actions in 1usize..4,
+        alpha in 0.0f64..=1.0,
+        gamma in 0.0f64..=1.0,
+        lambda in 0.0f64..=1.0,
+        len in 1usize..300,
+    ) {
+        let mut rng = Rng::new(seed);
+        let q0: Vec<f64> = (0..n_states * n_actions).map(|_| rng.uniform() * 10.0 - 5.0).collect();
+        let steps = stream(&mut rng, n_states, n_actions, len);
+        let expected = linear_reference(n_states, n_actions, (alpha, gamma, lambda), &q0, &steps, None);
+        let learner = TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, lambda)
+            .unwrap()
+            .with_q0(q0.clone())
+            .unwrap();
+        let got = run_learner(learner, &steps);
+        // Q can grow large (α = γ = λ = 1 is not a contraction): compare relative to its size.
+        let scale = expected.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        prop_assert!(max_abs_diff(&got, &expected) <= 1e-12 * scale,
+            "diff {} scale {}", max_abs_diff(&got, &expected), scale);
+    }
+
+    /// Truncated mode equals the dense truncation written above.
+    #[test]
+    fn truncated_equals_dense_truncation(
+        seed in any::<u64>(),
+        n_states in 1usize..8,
+        n_actions in 1usize..4,
+        alpha in 0.0f64..=1.0,
+        gamma in 0.5f64..=1.0,
+        lambda in 0.5f64..=1.0,
+        max_states in 1usize..6,
+        min_trace in 0.0f64..0.5,
+        len in 1usize..300,
+    ) {
+        let mut rng = Rng::new(seed);
+        let q0: Vec<f64> = (0..n_states * n_actions).map(|_| rng.uniform() * 10.0 - 5.0).collect();
+        let steps = stream(&mut rng, n_states, n_actions, len);
+        let expected = linear_reference(
+            n_states, n_actions, (alpha, gamma, lambda), &q0, &steps, Some((max_states, min_trace)));
+        let learner = TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, lambda)
+            .unwrap()
+            .with_q0(q0)
+            .unwrap()
+            .with_trace_mode(TraceMode::Truncated { max_states, min_trace })
+            .unwrap();
+        let got = run_learner(learner, &steps);
+        let scale = expected.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        prop_assert!(max_abs_diff(&got, &expected) <= 1e-12 * scale);
+    }
+}
+
+/// With λ = 0, true online Sarsa is one-step Sarsa.
+#[test]
+fn lambda_zero_is_one_step_sarsa() {
+    let mut rng = Rng::new(7);
+    for _ in 0..50 {
+        let (n_states, n_actions) = (1 + rng.below(6), 1 + rng.below(4));
+        let (alpha, gamma) = (rng.uniform(), rng.uniform());
+        let q0: Vec<f64> = (0..n_states * n_actions)
+            .map(|_| rng.uniform() * 4.0 - 2.0)
+            .collect();
+        let steps = stream(&mut rng, n_states, n_actions, 400);
+        let mut q = q0.clone();
+        for st in &steps {
+            let x = st.s * n_actions + st.a;
+            let target = if st.terminal {
+                st.r
+            } else {
+                st.r + gamma * q[st.s_next * n_actions + st.a_next]
+            };
+            q[x] += alpha * (target - q[x]);
+        }
+        let learner = TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, 0.0)
+            .unwrap()
+            .with_q0(q0)
+            .unwrap();
+        let got = run_learner(learner, &steps);
+        assert!(max_abs_diff(&got, &q) <= 1e-12, "{got:?} vs {q:?}");
+    }
+}
+
+/// The truncation is a real difference: with λ = γ = 1 (no decay), a reward far down a long
+/// episode reaches the first pair exactly, but not when only the last 2 states keep traces.
+#[test]
+fn truncation_cuts_credit_to_old_states() {
+    let steps: Vec<Step> = (0..10)
+        .map(|i| Step {
+            s: i,
+            a: 0,
+            r: if i == 9 { 1.0 } else { 0.0 },
+            s_next: i + 1,
+            a_next: 0,
+            terminal: i == 9,
+            end: i == 9,
+        })
+        .collect();
+    let exact = run_learner(TrueOnlineSarsa::new(11, 1, 0.5, 1.0, 1.0).unwrap(), &steps);
+    let truncated = run_learner(
+        TrueOnlineSarsa::new(11, 1, 0.5, 1.0, 1.0)
+            .unwrap()
+            .with_trace_mode(TraceMode::Truncated {
+                max_states: 2,
+                min_trace: 0.0,
+            })
+            .unwrap(),
+        &steps,
+    );
+    // Exact: e(0) = (1 − α)·… decays only by the dutch term, never to 0: state 0 gets credit.
+    assert!(exact[0] > 0.0);
+    assert_eq!(truncated[0], 0.0);
+    // The last two states are treated identically.
+    assert!((exact[9] - truncated[9]).abs() < 1e-15);
+}
+
+/// The trace set stays bounded by the trace lifetime, not by the number of entries visited.
+#[test]
+fn active_traces_bounded_by_lifetime() {
+    let n_states = 100_000;
+    let mut learner = TrueOnlineSarsa::new(n_states, 9, 0.1, 0.9, 0.9).unwrap();
+    let mut rng = Rng::new(1);
+    let mut max_live = 0;
+    let (mut s, mut a) = (0, 0);
+    for _ in 0..20_000 {
+        let (s2, a2) = (rng.below(n_states), rng.below(9));
+        learner.update(s, a, 0.0, s2, a2, false).unwrap();
+        max_live = max_live.max(learner.n_active_traces());
+        (s, a) = (s2, a2);
+    }
+    // 0.81^t < 1e-16 for t ≥ 175; the visited trace starts at 1.
+    assert!(max_live <= 176, "{max_live}");
+    assert!(max_live >= 170, "{max_live}");
+    learner.end_episode();
+    assert_eq!(learner.n_active_traces(), 0);
+    assert_eq!(learner.q_old(), 0.0);
+}
+
+#[test]
+fn invalid_parameters_are_rejected() {
+    let bad = |r: Result<TrueOnlineSarsa, Error>, name: &str| match r {
+        Err(Error::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+        other => panic!("expected InvalidParameter({name}), got {other:?}"),
+    };
+    bad(TrueOnlineSarsa::new(2, 2, 1.5, 0.9, 0.9), "alpha");
+    bad(TrueOnlineSarsa::new(2, 2, f64::NAN, 0.9, 0.9), "alpha");
+    bad(TrueOnlineSarsa::new(2, 2, 0.1, -0.1, 0.9), "gamma");
+    bad(
+        TrueOnlineSarsa::new(2, 2, 0.1, 0.9, f64::INFINITY),
+        "lambda",
+    );
+    bad(
+        TrueOnlineSarsa::new(2, 2, 0.1, 0.9, 0.9)
+            .unwrap()
+            .with_trace_mode(TraceMode::Truncated {
+                max_states: 0,
+                min_trace: 0.01,
+            }),
+        "max_states",
+    );
+    bad(
+        TrueOnlineSarsa::new(2, 2, 0.1, 0.9, 0.9)
+            .unwrap()
+            .with_trace_mode(TraceMode::Truncated {
+                max_states: 3,
+                min_trace: -1.0,
+            }),
+        "min_trace",
+    );
+    assert!(matches!(
+        TrueOnlineSarsa::new(0, 2, 0.1, 0.9, 0.9),
+        Err(Error::InvalidSize(_))
+    ));
+    assert!(matches!(
+        TrueOnlineSarsa::new(1 << 30, 1 << 10, 0.1, 0.9, 0.9),
+        Err(Error::InvalidSize(_))
+    ));
+    assert!(matches!(
+        TrueOnlineSarsa::new(2, 2, 0.1, 0.9, 0.9)
+            .unwrap()
+            .with_q0(vec![0.0; 3]),
+        Err(Error::ShapeMismatch { name: "q0", .. })
+    ));
+    assert!(matches!(
+        TrueOnlineSarsa::new(2, 2, 0.1, 0.9, 0.9)
+            .unwrap()
+            .with_q0(vec![0.0, 1.0, f64::NAN, 0.0]),
+        Err(Error::InvalidParameter { name: "q0", .. })
+    ));
+    let mut l = TrueOnlineSarsa::new(2, 2, 0.1, 0.9, 0.9).unwrap();
+    assert!(matches!(
+        l.update(2, 0, 0.0, 0, 0, false),
+        Err(Error::StateOutOfRange { state: 2, .. })
+    ));
+    assert!(matches!(
+        l.update(0, 0, 0.0, 5, 0, false),
+        Err(Error::StateOutOfRange { state: 5, .. })
+    ));
+    assert!(matches!(
+        l.update(0, 2, 0.0, 0, 0, false),
+        Err(Error::ActionOutOfRange { action: 2, .. })
+    ));
+    assert!(matches!(
+        l.update(0, 0, 0.0, 0, 9, false),
+        Err(Error::ActionOutOfRange { action: 9, .. })
+    ));
+    assert!(matches!(
+        l.update(0, 0, f64::NAN, 0, 0, false),
+        Err(Error::InvalidParameter { name: "reward", .. })
+    ));
+    // A rejected update changed nothing.
+    assert_eq!(l.q(), &[0.0; 4]);
+}
