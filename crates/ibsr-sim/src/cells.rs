@@ -1,0 +1,176 @@
+//! The grid task's view of a scene: square cells, which of them are blocked, and paths.
+
+use std::collections::VecDeque;
+
+use rapier2d::math::{Pose as RPose, Vector};
+use rapier2d::parry::query::intersection_test;
+use rapier2d::parry::shape::Cuboid;
+
+use crate::scene::Scene;
+
+/// The 8 compass moves and "stay", in the grid task's action order: E, NE, N, NW, W, SW, S,
+/// SE, stay, as `(dx, dy)` cell offsets.
+pub const MOVES: [(i32, i32); 9] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+    (0, 0),
+];
+
+/// A scene's cells: `nx × ny` squares of side `cell_size`, cell `(0, 0)` at the origin.
+/// Cell `(i, j)` covers `[i·c, (i+1)·c] × [j·c, (j+1)·c]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellGrid {
+    nx: usize,
+    ny: usize,
+    cell_size: f64,
+    blocked: Vec<bool>,
+}
+
+impl CellGrid {
+    /// The cells of `scene`; a cell is blocked when an obstacle overlaps its interior
+    /// (touching its boundary does not count).
+    pub fn new(scene: &Scene) -> Self {
+        let (nx, ny) = scene.grid_shape();
+        let c = scene.cell_size;
+        let shrink = 1e-4; // touching along a cell boundary is not overlapping
+        let square = Cuboid::new(Vector::splat((c / 2.0 - shrink) as f32));
+        let shapes: Vec<_> = scene
+            .obstacles
+            .iter()
+            .map(crate::shapes::obstacle_shape)
+            .collect();
+        let mut blocked = vec![false; nx * ny];
+        for j in 0..ny {
+            for i in 0..nx {
+                let centre =
+                    Vector::new(((i as f64 + 0.5) * c) as f32, ((j as f64 + 0.5) * c) as f32);
+                let cell_pose = RPose::from_translation(centre);
+                blocked[j * nx + i] = shapes.iter().any(|(p, s)| {
+                    intersection_test(&cell_pose, &square, p, s)
+                        .map(|r| r.intersecting)
+                        .unwrap_or(true)
+                });
+            }
+        }
+        CellGrid {
+            nx,
+            ny,
+            cell_size: c,
+            blocked,
+        }
+    }
+
+    /// `(nx, ny)`.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// The cell side (m).
+    pub fn cell_size(&self) -> f64 {
+        self.cell_size
+    }
+
+    /// The cell containing a point (points outside the grid go to the nearest cell).
+    pub fn cell_of(&self, p: [f64; 2]) -> (usize, usize) {
+        let idx = |v: f64, n: usize| {
+            let k = (v / self.cell_size).floor();
+            if k.is_nan() || k < 0.0 {
+                0
+            } else {
+                (k as usize).min(n - 1)
+            }
+        };
+        (idx(p[0], self.nx), idx(p[1], self.ny))
+    }
+
+    /// The centre of cell `(i, j)`.
+    pub fn centre(&self, i: usize, j: usize) -> [f64; 2] {
+        [
+            (i as f64 + 0.5) * self.cell_size,
+            (j as f64 + 0.5) * self.cell_size,
+        ]
+    }
+
+    /// The neighbour of `(i, j)` after move `m` (an index into [`MOVES`]), or `None` if it
+    /// would leave the grid.
+    pub fn neighbour(&self, i: usize, j: usize, m: usize) -> Option<(usize, usize)> {
+        let (dx, dy) = *MOVES.get(m)?;
+        let ni = i as i64 + i64::from(dx);
+        let nj = j as i64 + i64::from(dy);
+        (ni >= 0 && nj >= 0 && (ni as usize) < self.nx && (nj as usize) < self.ny)
+            .then_some((ni as usize, nj as usize))
+    }
+
+    /// Whether cell `(i, j)` is blocked; cells outside the grid count as blocked.
+    pub fn is_blocked(&self, i: i64, j: i64) -> bool {
+        if i < 0 || j < 0 || i as usize >= self.nx || j as usize >= self.ny {
+            return true;
+        }
+        self.blocked[j as usize * self.nx + i as usize]
+    }
+
+    /// Whether a free cell is a one-cell lane: blocked (or the edge) on both its east and west
+    /// sides, or on both its north and south sides (DESIGN.md §6.1).
+    pub fn is_lane(&self, i: usize, j: usize) -> bool {
+        let (i, j) = (i as i64, j as i64);
+        !self.is_blocked(i, j)
+            && ((self.is_blocked(i - 1, j) && self.is_blocked(i + 1, j))
+                || (self.is_blocked(i, j - 1) && self.is_blocked(i, j + 1)))
+    }
+
+    /// A shortest path of free cells from `from` to `to` by the 8 compass moves (a diagonal
+    /// move needs both cells it cuts past to be free), optionally avoiding one-cell lanes.
+    /// `None` if there is none.
+    pub fn shortest_path(
+        &self,
+        from: (usize, usize),
+        to: (usize, usize),
+        avoid_lanes: bool,
+    ) -> Option<Vec<(usize, usize)>> {
+        let usable = |i: usize, j: usize| {
+            !(self.is_blocked(i as i64, j as i64) || (avoid_lanes && self.is_lane(i, j)))
+        };
+        if !usable(from.0, from.1) || !usable(to.0, to.1) {
+            return None;
+        }
+        let mut prev = vec![usize::MAX; self.nx * self.ny];
+        let id = |i: usize, j: usize| j * self.nx + i;
+        prev[id(from.0, from.1)] = id(from.0, from.1);
+        let mut queue = VecDeque::from([from]);
+        while let Some((i, j)) = queue.pop_front() {
+            if (i, j) == to {
+                let mut path = vec![to];
+                let mut k = id(to.0, to.1);
+                while k != id(from.0, from.1) {
+                    k = prev[k];
+                    path.push((k % self.nx, k / self.nx));
+                }
+                path.reverse();
+                return Some(path);
+            }
+            for (m, &(dx, dy)) in MOVES.iter().enumerate().take(8) {
+                let Some((ni, nj)) = self.neighbour(i, j, m) else {
+                    continue;
+                };
+                if dx != 0
+                    && dy != 0
+                    && (self.is_blocked(ni as i64, j as i64)
+                        || self.is_blocked(i as i64, nj as i64))
+                {
+                    continue;
+                }
+                if usable(ni, nj) && prev[id(ni, nj)] == usize::MAX {
+                    prev[id(ni, nj)] = id(i, j);
+                    queue.push_back((ni, nj));
+                }
+            }
+        }
+        None
+    }
+}

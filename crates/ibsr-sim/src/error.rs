@@ -1,0 +1,130 @@
+//! The error type of `ibsr-sim`.
+
+/// Everything that can go wrong in `ibsr-sim`: bad scene files, bad maps, bad configuration.
+///
+/// Scene-file errors name the file (`origin`) and the offending field or line, so that a
+/// message read far from the call site (in Python, say) still says what to fix.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A file could not be read or written.
+    #[error("{origin}: {message}")]
+    Io {
+        /// The file (or other origin) involved.
+        origin: String,
+        /// What the operating system said.
+        message: String,
+    },
+    /// A scene file is not valid TOML, or has unknown or missing keys (the message gives the
+    /// line and column).
+    #[error("{origin}: {message}")]
+    Syntax {
+        /// The file (or other origin) the text came from.
+        origin: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A scene field holds an impossible value (a non-positive size, a goal outside the
+    /// area, a start inside an obstacle, ...).
+    #[error("{origin}: field `{field}`: {message}")]
+    InvalidField {
+        /// The file (or other origin) the scene came from.
+        origin: String,
+        /// The offending field, as written in the file (`obstacles[2].size`).
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// `Scene::builtin` was asked for a name it does not know.
+    #[error("unknown built-in scene `{name}`; built-in scenes are: {known}")]
+    UnknownScene {
+        /// The requested name.
+        name: String,
+        /// The names that exist, comma-separated.
+        known: String,
+    },
+    /// A ROS map_server map (YAML or PGM) is malformed.
+    #[error("{origin}: {location}: {message}")]
+    Map {
+        /// The YAML or PGM file.
+        origin: String,
+        /// Where in it (`line 3`, `key resolution`, `header`, ...).
+        location: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A task or simulator parameter is invalid.
+    #[error("invalid parameter `{name}` = {value}: {expected}")]
+    InvalidParameter {
+        /// Name of the parameter, as in the config struct.
+        name: String,
+        /// The rejected value, formatted.
+        value: String,
+        /// What would have been accepted.
+        expected: String,
+    },
+    /// A configuration given as JSON could not be parsed (unknown keys, wrong types).
+    #[error("invalid {what} configuration: {message}")]
+    Config {
+        /// Which configuration (`grid task`, `wheels task`).
+        what: &'static str,
+        /// The parser's message.
+        message: String,
+    },
+    /// An error from `ibsr-core` (a state space, an action index).
+    #[error(transparent)]
+    Core(#[from] ibsr_core::Error),
+}
+
+impl SimError {
+    /// Builds [`SimError::InvalidParameter`].
+    pub fn invalid(
+        name: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        SimError::InvalidParameter {
+            name: name.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+}
+
+impl From<SimError> for ibsr_core::Error {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Core(inner) => inner,
+            other => ibsr_core::Error::Env(other.to_string()),
+        }
+    }
+}
+
+/// `Result` with [`SimError`] as its error type.
+pub type Result<T, E = SimError> = std::result::Result<T, E>;
+
+/// Checks that a parameter is finite and strictly positive.
+pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(SimError::invalid(
+            name,
+            value,
+            "must be a finite number > 0",
+        ))
+    }
+}
+
+/// Checks that a parameter is finite and not negative.
+pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(SimError::invalid(
+            name,
+            value,
+            "must be a finite number >= 0",
+        ))
+    }
+}

@@ -1,0 +1,32 @@
+//! Atomic file writing.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Result, SimError};
+
+/// Writes `bytes` to `path` through a temporary file in the same directory, renamed into
+/// place, so that a reader never sees a half-written file.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io_err = |e: std::io::Error| SimError::Io {
+        origin: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| io_err(std::io::Error::other("not a file path")))?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".tmp{}", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io_err)
+}

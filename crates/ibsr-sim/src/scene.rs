@@ -1,0 +1,384 @@
+//! Scenes: the area, its walls and obstacles, the start pose and the goal (DESIGN.md §5).
+//!
+//! # Coordinates
+//! Metres, in the scene frame: the origin is the **bottom-left corner of the area**, x points
+//! east (right), y north (up); the area is `[0, width] × [0, height]`. Angles in scene files
+//! are in **degrees**, counter-clockwise from +x; in code (`Pose::theta`) in radians. An
+//! obstacle is a rectangle given by its centre, its `size` (extent along its own axes before
+//! rotation) and its rotation `angle_deg` about the centre. An enclosed scene also has four
+//! boundary walls of `boundary_thickness` just outside the area (see [`Scene::colliders`]).
+//!
+//! # File format (TOML)
+//! ```toml
+//! name = "my_scene"
+//! description = "optional"
+//! width = 4.0
+//! height = 3.0
+//! cell_size = 0.5           # the grid task's cells
+//! enclosed = true           # optional, default true
+//! boundary_thickness = 0.1  # optional, default 0.1
+//!
+//! [start]
+//! x = 0.75
+//! y = 0.75
+//! heading_deg = 0.0         # optional, default 0
+//!
+//! [goal]
+//! x = 3.25
+//! y = 2.25
+//! radius = 0.5
+//!
+//! [[obstacles]]             # any number, optional
+//! center = [2.0, 1.5]
+//! size = [0.1, 1.0]
+//! angle_deg = 0.0           # optional, default 0
+//! ```
+//! Unknown keys are errors, and so is every impossible scene: see [`Scene::validate`].
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SimError};
+use crate::pose::Pose;
+use crate::shapes;
+
+/// The scenes shipped with the crate, as `(name, TOML text)`.
+const BUILTIN: [(&str, &str); 2] = [
+    ("maze4x4", include_str!("../scenes/maze4x4.toml")),
+    ("scatter6x6", include_str!("../scenes/scatter6x6.toml")),
+];
+
+fn default_true() -> bool {
+    true
+}
+fn default_thickness() -> f64 {
+    0.1
+}
+
+/// A rectangular wall or obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Centre `[x, y]` (m).
+    pub center: [f64; 2],
+    /// Extent along the rectangle's own x and y axes, before rotation (m).
+    pub size: [f64; 2],
+    /// Rotation about the centre (degrees, counter-clockwise).
+    #[serde(default)]
+    pub angle_deg: f64,
+}
+
+impl Obstacle {
+    /// An axis-aligned obstacle.
+    pub fn axis_aligned(center: [f64; 2], size: [f64; 2]) -> Self {
+        Obstacle {
+            center,
+            size,
+            angle_deg: 0.0,
+        }
+    }
+
+    /// The rotation in radians.
+    pub fn angle(&self) -> f64 {
+        self.angle_deg.to_radians()
+    }
+
+    /// The four corners, counter-clockwise.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let (s, c) = self.angle().sin_cos();
+        let (hx, hy) = (self.size[0] / 2.0, self.size[1] / 2.0);
+        [[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]].map(|[x, y]| {
+            [
+                self.center[0] + c * x - s * y,
+                self.center[1] + s * x + c * y,
+            ]
+        })
+    }
+
+    /// Whether the point lies inside or on the rectangle.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        let (s, c) = self.angle().sin_cos();
+        let (dx, dy) = (p[0] - self.center[0], p[1] - self.center[1]);
+        let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
+        lx.abs() <= self.size[0] / 2.0 && ly.abs() <= self.size[1] / 2.0
+    }
+}
+
+/// The robot's start pose as written in a scene file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Heading (degrees, counter-clockwise from east).
+    #[serde(default)]
+    pub heading_deg: f64,
+}
+
+/// The goal: reached when the robot's reference point is within `radius` of `(x, y)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// x (m).
+    pub x: f64,
+    /// y (m).
+    pub y: f64,
+    /// Radius (m); the reference framework counts 0.5 m.
+    pub radius: f64,
+}
+
+/// A navigation scene: area, obstacles, start, goal and the grid task's cell size.
+///
+/// ```
+/// use ibsr_sim::Scene;
+/// let maze = Scene::builtin("maze4x4")?;
+/// assert_eq!((maze.width, maze.height, maze.obstacles.len()), (4.0, 4.0, 4));
+/// let again = Scene::from_toml_str(&maze.to_toml(), "round trip")?;
+/// assert_eq!(again, maze);
+/// # Ok::<(), ibsr_sim::SimError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// A short identifier.
+    pub name: String,
+    /// Free text.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// Area extent along x (m).
+    pub width: f64,
+    /// Area extent along y (m).
+    pub height: f64,
+    /// Side of the grid task's square cells (m).
+    pub cell_size: f64,
+    /// Whether four boundary walls enclose the area.
+    #[serde(default = "default_true")]
+    pub enclosed: bool,
+    /// Thickness of the boundary walls (m), outside the area.
+    #[serde(default = "default_thickness")]
+    pub boundary_thickness: f64,
+    /// Start pose.
+    pub start: Start,
+    /// Goal.
+    pub goal: Goal,
+    /// Walls and obstacles inside the area (boundary walls not included).
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Scene {
+    /// The names of the built-in scenes.
+    pub fn builtin_names() -> Vec<&'static str> {
+        BUILTIN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// A built-in scene by name (`maze4x4`, `scatter6x6`).
+    pub fn builtin(name: &str) -> Result<Scene> {
+        let (_, text) =
+            BUILTIN
+                .iter()
+                .find(|(n, _)| *n == name)
+                .ok_or_else(|| SimError::UnknownScene {
+                    name: name.to_string(),
+                    known: Self::builtin_names().join(", "),
+                })?;
+        Scene::from_toml_str(text, &format!("builtin scene `{name}`"))
+    }
+
+    /// The TOML text of a built-in scene.
+    pub fn builtin_toml(name: &str) -> Option<&'static str> {
+        BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+    }
+
+    /// Parses and validates a scene; `origin` (a file name) prefixes every error message.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SimError::Syntax {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        scene.validate(origin)?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scene> {
+        let path = path.as_ref();
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+            origin: origin.clone(),
+            message: e.to_string(),
+        })?;
+        Scene::from_toml_str(&text, &origin)
+    }
+
+    /// The scene as TOML (loads back to an equal scene).
+    pub fn to_toml(&self) -> String {
+        // Serialising plain numbers and strings cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Writes the scene as TOML, atomically (a temporary file renamed into place).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        crate::io::write_atomic(path.as_ref(), self.to_toml().as_bytes())
+    }
+
+    /// The start pose (heading in radians).
+    pub fn start_pose(&self) -> Pose {
+        Pose::new(
+            self.start.x,
+            self.start.y,
+            self.start.heading_deg.to_radians(),
+        )
+    }
+
+    /// The goal position.
+    pub fn goal_position(&self) -> [f64; 2] {
+        [self.goal.x, self.goal.y]
+    }
+
+    /// Every collider of the scene: the obstacles, then (if enclosed) the boundary walls
+    /// west, east, south, north, each `boundary_thickness` thick just outside the area.
+    pub fn colliders(&self) -> Vec<Obstacle> {
+        let mut all = self.obstacles.clone();
+        if self.enclosed {
+            let (w, h, t) = (self.width, self.height, self.boundary_thickness);
+            all.push(Obstacle::axis_aligned(
+                [-t / 2.0, h / 2.0],
+                [t, h + 2.0 * t],
+            ));
+            all.push(Obstacle::axis_aligned(
+                [w + t / 2.0, h / 2.0],
+                [t, h + 2.0 * t],
+            ));
+            all.push(Obstacle::axis_aligned([w / 2.0, -t / 2.0], [w, t]));
+            all.push(Obstacle::axis_aligned([w / 2.0, h + t / 2.0], [w, t]));
+        }
+        all
+    }
+
+    /// Number of grid cells along x and y (the last cell may stick out of the area when the
+    /// size is not a multiple of the cell size).
+    pub fn grid_shape(&self) -> (usize, usize) {
+        (
+            (self.width / self.cell_size - 1e-9).ceil().max(1.0) as usize,
+            (self.height / self.cell_size - 1e-9).ceil().max(1.0) as usize,
+        )
+    }
+
+    /// Checks that the scene is possible; errors name `origin` and the offending field.
+    ///
+    /// Rejected: non-finite numbers; non-positive `width`, `height`, `cell_size`, goal
+    /// `radius`, obstacle sizes, or `boundary_thickness` of an enclosed scene; a cell larger
+    /// than the area; a start or goal outside the area; a goal inside an obstacle; a start
+    /// pose at which the robot's body overlaps an obstacle or sticks out of the area.
+    pub fn validate(&self, origin: &str) -> Result<()> {
+        let err = |field: &str, message: String| SimError::InvalidField {
+            origin: origin.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(field, format!("must be a finite number > 0, got {v}")))
+            }
+        };
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(err(field, format!("must be finite, got {v}")))
+            }
+        };
+        positive("width", self.width)?;
+        positive("height", self.height)?;
+        positive("cell_size", self.cell_size)?;
+        if self.cell_size > self.width.min(self.height) {
+            return Err(err(
+                "cell_size",
+                format!(
+                    "{} is larger than the area ({} x {})",
+                    self.cell_size, self.width, self.height
+                ),
+            ));
+        }
+        if self.enclosed {
+            positive("boundary_thickness", self.boundary_thickness)?;
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            finite(&format!("obstacles[{i}].center"), o.center[0])?;
+            finite(&format!("obstacles[{i}].center"), o.center[1])?;
+            positive(&format!("obstacles[{i}].size"), o.size[0])?;
+            positive(&format!("obstacles[{i}].size"), o.size[1])?;
+            finite(&format!("obstacles[{i}].angle_deg"), o.angle_deg)?;
+        }
+        finite("start.x", self.start.x)?;
+        finite("start.y", self.start.y)?;
+        finite("start.heading_deg", self.start.heading_deg)?;
+        finite("goal.x", self.goal.x)?;
+        finite("goal.y", self.goal.y)?;
+        positive("goal.radius", self.goal.radius)?;
+        let inside =
+            |x: f64, y: f64| (0.0..=self.width).contains(&x) && (0.0..=self.height).contains(&y);
+        if !inside(self.goal.x, self.goal.y) {
+            return Err(err(
+                "goal",
+                format!(
+                    "({}, {}) lies outside the area [0, {}] x [0, {}]",
+                    self.goal.x, self.goal.y, self.width, self.height
+                ),
+            ));
+        }
+        if let Some(i) = self
+            .obstacles
+            .iter()
+            .position(|o| o.contains(self.goal_position()))
+        {
+            return Err(err(
+                "goal",
+                format!(
+                    "({}, {}) lies inside obstacles[{i}]",
+                    self.goal.x, self.goal.y
+                ),
+            ));
+        }
+        if !inside(self.start.x, self.start.y) {
+            return Err(err(
+                "start",
+                format!(
+                    "({}, {}) lies outside the area [0, {}] x [0, {}]",
+                    self.start.x, self.start.y, self.width, self.height
+                ),
+            ));
+        }
+        let start = self.start_pose();
+        if let Some(i) = self
+            .obstacles
+            .iter()
+            .position(|o| shapes::robot_overlaps(start, o))
+        {
+            return Err(err(
+                "start",
+                format!(
+                    "the robot's body at ({}, {}, {}°) overlaps obstacles[{i}]",
+                    self.start.x, self.start.y, self.start.heading_deg
+                ),
+            ));
+        }
+        let corners = crate::robot::body_corners().map(|c| start.transform_point(c));
+        if corners.iter().any(|c| !inside(c[0], c[1])) {
+            return Err(err(
+                "start",
+                format!(
+                    "the robot's body at ({}, {}, {}°) sticks out of the area",
+                    self.start.x, self.start.y, self.start.heading_deg
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,169 @@
+//! The sonar ring: exact nearest-obstacle distance inside each 30° cone (DESIGN.md §4).
+//!
+//! A fan of rays misses thin obstacles that fall between its rays. For a convex obstacle C
+//! and a cone K (apex p, half-angle < 90°), the nearest point of C ∩ K to p is either the
+//! nearest point of C to p, when that point lies in K, or otherwise lies on one of K's two
+//! edge rays (the distance is convex and its minimiser over C ∩ K sits on K's boundary), where
+//! the first hit of the ray is the answer. So each cone costs, per nearby obstacle, one point
+//! projection and at most two ray casts — all parry queries — and is exact.
+
+use rapier2d::math::Vector;
+use rapier2d::parry::bounding_volume::Aabb;
+use rapier2d::parry::query::{PointQuery, Ray, RayCast};
+use rapier2d::parry::shape::Cuboid;
+
+use crate::error::{Result, SimError};
+use crate::pose::Pose;
+use crate::robot::{N_SONARS, SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
+use crate::scene::Obstacle;
+use ibsr_core::Rng;
+
+/// A static obstacle prepared for sonar queries.
+#[derive(Debug, Clone)]
+pub struct SonarTarget {
+    pose: rapier2d::math::Pose,
+    shape: Cuboid,
+    aabb: Aabb,
+}
+
+impl SonarTarget {
+    /// Prepares a scene rectangle.
+    pub fn new(o: &Obstacle) -> Self {
+        let (pose, shape) = crate::shapes::obstacle_shape(o);
+        let aabb = shape.aabb(&pose);
+        SonarTarget { pose, shape, aabb }
+    }
+
+    /// The obstacle's pose.
+    pub(crate) fn pose(&self) -> &rapier2d::math::Pose {
+        &self.pose
+    }
+
+    /// The obstacle's shape.
+    pub(crate) fn shape(&self) -> &Cuboid {
+        &self.shape
+    }
+
+    /// Distance from a point to the obstacle's bounding box.
+    pub(crate) fn aabb_distance(&self, p: Vector) -> f32 {
+        aabb_distance(&self.aabb, p)
+    }
+}
+
+/// Distance from a point to an AABB (0 inside).
+#[inline]
+fn aabb_distance(aabb: &Aabb, p: Vector) -> f32 {
+    let d = (aabb.mins - p).max(p - aabb.maxs).max(Vector::ZERO);
+    d.length()
+}
+
+/// The reading of one cone: the distance from `apex` to the nearest point of any target
+/// inside the cone of axis angle `axis` (rad) and half-angle `half_aperture`, capped at
+/// `range`.
+pub fn cone_reading(
+    apex: [f64; 2],
+    axis: f64,
+    half_aperture: f64,
+    range: f64,
+    targets: &[SonarTarget],
+) -> f64 {
+    let p = Vector::new(apex[0] as f32, apex[1] as f32);
+    let (s, c) = axis.sin_cos();
+    let dir = Vector::new(c as f32, s as f32);
+    let cos_half = half_aperture.cos() as f32;
+    let (se, ce) = (axis + half_aperture).sin_cos();
+    let (sw, cw) = (axis - half_aperture).sin_cos();
+    let edges = [
+        Ray::new(p, Vector::new(ce as f32, se as f32)),
+        Ray::new(p, Vector::new(cw as f32, sw as f32)),
+    ];
+    let mut best = range as f32;
+    for t in targets {
+        if aabb_distance(&t.aabb, p) >= best {
+            continue; // nothing of this obstacle can beat the current reading
+        }
+        let proj = t.shape.project_point(&t.pose, p, true);
+        if proj.is_inside {
+            return 0.0;
+        }
+        let u = proj.point - p;
+        let d = u.length();
+        if d >= best {
+            continue; // the edge-ray hits are at least as far as the closest point
+        }
+        if u.dot(dir) >= cos_half * d {
+            best = d;
+            continue; // the closest point lies in the cone: nothing in the cone is nearer
+        }
+        for ray in &edges {
+            if let Some(toi) = t.shape.cast_ray(&t.pose, ray, best, true) {
+                best = best.min(toi);
+            }
+        }
+    }
+    f64::from(best).min(range)
+}
+
+/// All 16 readings of a robot at `pose` (its own body is never a target).
+pub fn ring_readings(pose: Pose, targets: &[SonarTarget], out: &mut [f64; N_SONARS]) {
+    for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
+        let apex = pose.transform_point([m.x, m.y]);
+        *reading = cone_reading(
+            apex,
+            pose.theta + m.angle,
+            SONAR_APERTURE / 2.0,
+            SONAR_RANGE,
+            targets,
+        );
+    }
+}
+
+/// Number of readings strictly below the safe distance `d`.
+pub fn count_within(readings: &[f64], d: f64) -> usize {
+    readings.iter().filter(|&&r| r < d).count()
+}
+
+/// Optional sonar noise, off by default: Gaussian range noise and dropouts (a dropped echo
+/// reads the full range, as a real sonar that hears nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SonarNoise {
+    /// Standard deviation of the additive Gaussian range noise (m); 0 = none.
+    pub range_std: f64,
+    /// Probability that a reading drops out (reads the range); 0 = never.
+    pub dropout: f64,
+}
+
+impl SonarNoise {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<()> {
+        crate::error::check_non_negative("noise.range_std", self.range_std)?;
+        if !(self.dropout.is_finite() && (0.0..=1.0).contains(&self.dropout)) {
+            return Err(SimError::invalid(
+                "noise.dropout",
+                self.dropout,
+                "must be a probability in [0, 1]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether the noise does anything.
+    pub fn is_active(&self) -> bool {
+        self.range_std > 0.0 || self.dropout > 0.0
+    }
+
+    /// Applies the noise to every reading, drawing from `rng`; results stay in `[0, range]`.
+    pub fn apply(&self, readings: &mut [f64], range: f64, rng: &mut Rng) {
+        if !self.is_active() {
+            return; // draw nothing: noise-free runs consume no random numbers
+        }
+        for r in readings.iter_mut() {
+            if self.dropout > 0.0 && rng.uniform() < self.dropout {
+                *r = range;
+            } else if self.range_std > 0.0 {
+                *r = (*r + self.range_std * rng.normal()).clamp(0.0, range);
+            }
+        }
+    }
+}

@@ -1,0 +1,259 @@
+//! The rapier2d world: static walls and a dynamic Pioneer 3-DX driven by wheel speeds.
+//!
+//! # Why a dynamic body
+//! The robot is a dynamic rigid body in a zero-gravity, top-down world. Every physics
+//! sub-step sets its linear and angular velocity from the wheel speeds through the
+//! differential-drive kinematics (integrated exactly over the sub-step); rapier's contact solver then removes any velocity that
+//! would push the body into a wall (the robot slides along it or stops), and continuous
+//! collision detection (CCD) prevents tunnelling through thin walls at full speed with
+//! large sub-steps. A kinematic body would instead need a hand-written collision response
+//! (translation by shape casts *and* a rotation check), duplicating what the solver does.
+//! The mass properties are placed at the rotation centre (the wheel axle midpoint), so the
+//! commanded velocity is exactly the velocity of the robot's reference point.
+//!
+//! Rapier allows contacts to overlap by at most its allowed linear error (about 1 mm with
+//! the default parameters); the wall tests bound the penetration depth by 5 mm.
+
+use rapier2d::math::Vector;
+use rapier2d::prelude::{
+    ColliderBuilder, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+};
+
+use crate::error::{Result, SimError};
+use crate::pose::Pose;
+use crate::robot::{self, N_SONARS, WheelSpeeds};
+use crate::scene::Scene;
+use crate::sonar::{self, SonarTarget};
+
+/// How close (m) the body must come to a wall to count as touching it.
+pub const CONTACT_DISTANCE: f64 = 0.005;
+
+/// Physics parameters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// Duration of one physics sub-step (s).
+    pub dt: f64,
+    /// Solver iterations per sub-step (rapier's default is 4).
+    pub solver_iterations: usize,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig {
+            dt: 0.05,
+            solver_iterations: 4,
+        }
+    }
+}
+
+impl PhysicsConfig {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<()> {
+        crate::error::check_positive("physics.dt", self.dt)?;
+        if self.dt > 1.0 {
+            return Err(SimError::invalid(
+                "physics.dt",
+                self.dt,
+                "must be at most 1 s",
+            ));
+        }
+        if self.solver_iterations == 0 || self.solver_iterations > 64 {
+            return Err(SimError::invalid(
+                "physics.solver_iterations",
+                self.solver_iterations,
+                "must lie in 1..=64",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A scene's rapier world with the robot in it.
+pub struct World {
+    physics: PhysicsWorld,
+    robot: RigidBodyHandle,
+    targets: Vec<SonarTarget>,
+    wheels: WheelSpeeds,
+    time: f64,
+    dt: f64,
+    solver_iterations: usize,
+}
+
+impl std::fmt::Debug for World {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("World")
+            .field("pose", &self.pose())
+            .field("time", &self.time)
+            .field("n_colliders", &self.targets.len())
+            .finish()
+    }
+}
+
+impl World {
+    /// Builds the world of `scene` with the robot at the scene's start pose.
+    pub fn new(scene: &Scene, config: &PhysicsConfig) -> Result<World> {
+        Self::with_robot_at(scene, config, scene.start_pose())
+    }
+
+    /// Builds the world of `scene` with the robot at `pose` (not checked for overlaps: a
+    /// robot placed inside a wall is pushed out by the solver).
+    pub fn with_robot_at(scene: &Scene, config: &PhysicsConfig, pose: Pose) -> Result<World> {
+        config.validate()?;
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
+            return Err(SimError::invalid(
+                "pose",
+                format!("{pose:?}"),
+                "must be finite",
+            ));
+        }
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::ZERO;
+        physics.integration_parameters.dt = config.dt as f32;
+        physics.integration_parameters.num_solver_iterations = config.solver_iterations;
+        // The robot is pushed into walls by a velocity it re-asserts every sub-step: tighten
+        // the tolerated overlap (5 mm by default) so that the body stays out of the walls.
+        physics
+            .integration_parameters
+            .normalized_allowed_linear_error = 0.001;
+        // Speculative contacts: predict contacts as far as any point of the body can travel
+        // in one sub-step (the fastest point is a corner of a robot spinning on the spot at
+        // full wheel speed), so that the solver sees every wall before reaching it.
+        let fastest = robot::WHEEL_RADIUS
+            * robot::MAX_WHEEL_SPEED
+            * (1.0 + 2.0 * robot::turning_radius() / robot::WHEEL_BASE);
+        physics
+            .integration_parameters
+            .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
+        let colliders = scene.colliders();
+        for o in &colliders {
+            let (opose, shape) = crate::shapes::obstacle_shape(o);
+            physics.insert_collider(
+                ColliderBuilder::cuboid(shape.half_extents.x, shape.half_extents.y)
+                    .position(opose)
+                    .friction(0.0),
+                None,
+            );
+        }
+        let half = crate::shapes::body_cuboid().half_extents;
+        let inertia = robot::MASS
+            * ((robot::BODY_LENGTH.powi(2) + robot::BODY_WIDTH.powi(2)) / 12.0
+                + robot::BODY_OFFSET.powi(2));
+        let body = RigidBodyBuilder::dynamic()
+            .pose(pose.to_rapier())
+            .ccd_enabled(true)
+            .can_sleep(false)
+            .additional_mass_properties(MassProperties::new(
+                Vector::ZERO,
+                robot::MASS as f32,
+                inertia as f32,
+            ));
+        let collider = ColliderBuilder::cuboid(half.x, half.y)
+            .translation(crate::shapes::body_offset())
+            .density(0.0)
+            .friction(0.0);
+        let (robot, _) = physics.insert(body, collider);
+        let targets = colliders.iter().map(SonarTarget::new).collect();
+        Ok(World {
+            physics,
+            robot,
+            targets,
+            wheels: WheelSpeeds::default(),
+            time: 0.0,
+            dt: config.dt,
+            solver_iterations: config.solver_iterations,
+        })
+    }
+
+    /// The sub-step duration (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Simulated time since the world was built (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The robot's pose (reference point = rotation centre).
+    pub fn pose(&self) -> Pose {
+        let body = &self.physics.bodies[self.robot];
+        let p = body.position();
+        Pose::new(
+            f64::from(p.translation.x),
+            f64::from(p.translation.y),
+            f64::from(p.rotation.angle()),
+        )
+    }
+
+    /// The wheel speeds of the last sub-step (after clipping).
+    pub fn wheels(&self) -> WheelSpeeds {
+        self.wheels
+    }
+
+    /// Advances one sub-step with the wheels turning at `wheels` (clipped to the Pioneer's
+    /// limit). Returns whether the body touches a wall after the step.
+    pub fn step(&mut self, wheels: WheelSpeeds) -> bool {
+        let wheels = wheels.clamped();
+        self.wheels = wheels;
+        let (v, omega) = wheels.body_velocity();
+        let body = &mut self.physics.bodies[self.robot];
+        let theta = f64::from(body.rotation().angle());
+        // Rapier moves the body along a straight chord per sub-step. Aim the chord at where
+        // the exact unicycle solution ends after `dt` (heading θ + ωdt/2, length
+        // v·dt·sinc(ωdt/2)), so that with constant wheel speeds every sub-step lands on the
+        // analytic arc instead of spiralling outwards as explicit Euler would.
+        let half_turn = omega * self.dt / 2.0;
+        let chord = if half_turn.abs() < 1e-9 {
+            1.0
+        } else {
+            half_turn.sin() / half_turn
+        };
+        let (s, c) = (theta + half_turn).sin_cos();
+        body.set_linvel(
+            Vector::new((c * v * chord) as f32, (s * v * chord) as f32),
+            true,
+        );
+        // Rapier's solver sub-steps (one per solver iteration) each turn the body by
+        // atan(ω·dt/n) (a linearised rotation, renormalised). Ask for tan(ω_true·dt/n)·n/dt
+        // so that the heading advances by exactly ω_true·dt.
+        let n = self.solver_iterations as f64;
+        let angvel = (omega * self.dt / n).tan() * n / self.dt;
+        body.set_angvel(angvel as f32, true);
+        self.physics.step();
+        self.time += self.dt;
+        self.in_contact()
+    }
+
+    /// Whether the robot's body touches a wall: lies within [`CONTACT_DISTANCE`] of it (or,
+    /// within rapier's tolerance, overlaps it). Computed with parry distance queries, since
+    /// the narrow phase also reports speculative contacts that are not touching yet.
+    pub fn in_contact(&self) -> bool {
+        let pose = self.pose();
+        let body_pose = crate::shapes::body_pose(pose);
+        let body = crate::shapes::body_cuboid();
+        let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
+        let centre = body_pose.translation;
+        self.targets.iter().any(|t| {
+            t.aabb_distance(centre) <= reach
+                && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
+                    .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
+                    .unwrap_or(false)
+        })
+    }
+
+    /// All 16 sonar readings (m), noise-free.
+    pub fn sonar(&self, out: &mut [f64; N_SONARS]) {
+        sonar::ring_readings(self.pose(), &self.targets, out);
+    }
+
+    /// The static colliders as sonar targets.
+    pub fn targets(&self) -> &[SonarTarget] {
+        &self.targets
+    }
+
+    /// The underlying rapier world (read-only), for users who want other queries.
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.physics
+    }
+}

@@ -1,0 +1,29 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use ibsr_sim::{Goal, Obstacle, Scene, Start};
+
+/// An open (not enclosed) square area with the given obstacles; start and goal far apart
+/// in free space.
+pub fn open_scene(size: f64, obstacles: Vec<Obstacle>, start: (f64, f64, f64)) -> Scene {
+    Scene {
+        name: "test".into(),
+        description: String::new(),
+        width: size,
+        height: size,
+        cell_size: 0.5,
+        enclosed: false,
+        boundary_thickness: 0.1,
+        start: Start {
+            x: start.0,
+            y: start.1,
+            heading_deg: start.2,
+        },
+        goal: Goal {
+            x: size - 0.1,
+            y: size - 0.1,
+            radius: 0.05,
+        },
+        obstacles,
+    }
+}

@@ -1,0 +1,398 @@
+//! Scene files: validation errors, the shipped scenes' documented coordinates, and their
+//! navigability (a 0.3 m disk route in metres; a lane-free cell path at the cell level).
+
+use std::collections::VecDeque;
+
+use ibsr_sim::{CellGrid, Obstacle, Scene, SimError};
+
+const MAZE_TOML: &str = include_str!("../scenes/maze4x4.toml");
+
+fn field_error(text: &str) -> (String, String) {
+    match Scene::from_toml_str(text, "my_scene.toml") {
+        Err(SimError::InvalidField {
+            origin,
+            field,
+            message,
+        }) => {
+            assert_eq!(origin, "my_scene.toml");
+            (field, message)
+        }
+        other => panic!("expected a field error, got {other:?}"),
+    }
+}
+
+fn syntax_error(text: &str) -> String {
+    match Scene::from_toml_str(text, "my_scene.toml") {
+        Err(e @ SimError::Syntax { .. }) => {
+            let msg = e.to_string();
+            assert!(msg.starts_with("my_scene.toml: "), "{msg}");
+            msg
+        }
+        other => panic!("expected a syntax error, got {other:?}"),
+    }
+}
+
+#[test]
+fn every_validation_error_names_the_file_and_field() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("width = 4.0", "width = -4.0", "width"),
+        ("height = 4.0", "height = 0.0", "height"),
+        ("cell_size = 0.5", "cell_size = 0.0", "cell_size"),
+        ("cell_size = 0.5", "cell_size = 5.0", "cell_size"),
+        ("radius = 0.5", "radius = 0.0", "goal.radius"),
+        (
+            "size = [2.0, 0.1]",
+            "size = [2.0, -0.1]",
+            "obstacles[0].size",
+        ),
+        (
+            "size = [0.1, 1.0]\nangle_deg = 0.0\n\n# From the east",
+            "size = [0.0, 1.0]\nangle_deg = 0.0\n\n# From the east",
+            "obstacles[1].size",
+        ),
+        (
+            "boundary_thickness = 0.1",
+            "boundary_thickness = 0.0",
+            "boundary_thickness",
+        ),
+        ("x = 3.25\ny = 3.25", "x = 4.5\ny = 3.25", "goal"),
+        ("x = 3.25\ny = 3.25", "x = 1.0\ny = 1.75", "goal"),
+        ("x = 0.75\ny = 0.75", "x = -1.0\ny = 0.75", "start"),
+        // The robot's body (0.3 m behind the axle) would stick out of the area.
+        ("x = 0.75\ny = 0.75", "x = 0.2\ny = 0.75", "start"),
+        // The start pose overlaps the long wall.
+        ("x = 0.75\ny = 0.75", "x = 0.75\ny = 1.6", "start"),
+        ("x = 0.75\ny = 0.75", "x = 0.75\ny = nan", "start.y"),
+    ];
+    for (from, to, field) in cases {
+        assert!(
+            MAZE_TOML.contains(from),
+            "test case {from:?} does not apply"
+        );
+        let text = MAZE_TOML.replacen(from, to, 1);
+        let (f, message) = field_error(&text);
+        assert_eq!(&f, field, "{to}: {message}");
+        let full = Scene::from_toml_str(&text, "my_scene.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            full.contains("my_scene.toml") && full.contains(field),
+            "{full}"
+        );
+    }
+}
+
+#[test]
+fn syntax_errors_and_unknown_keys_give_the_line() {
+    let msg = syntax_error(&MAZE_TOML.replacen("width = 4.0", "width = 4.0\ncolour = \"red\"", 1));
+    assert!(msg.contains("colour") && msg.contains("line"), "{msg}");
+    let msg = syntax_error(&MAZE_TOML.replacen("radius = 0.5", "radius = 0.5\nradus = 1.0", 1));
+    assert!(msg.contains("radus"), "{msg}");
+    let msg = syntax_error(&MAZE_TOML.replacen("angle_deg = 0.0", "angle = 0.0", 1));
+    assert!(msg.contains("angle"), "{msg}");
+    let msg = syntax_error(&MAZE_TOML.replacen("width = 4.0", "width = = 4.0", 1));
+    let line = MAZE_TOML.lines().position(|l| l == "width = 4.0").unwrap() + 1;
+    assert!(msg.contains(&format!("line {line}")), "{msg}");
+    let msg = syntax_error(&MAZE_TOML.replacen("width = 4.0", "", 1));
+    assert!(msg.contains("width"), "{msg}");
+    let msg = syntax_error(&MAZE_TOML.replacen("width = 4.0", "width = \"four\"", 1));
+    assert!(msg.contains("width") || msg.contains("line"), "{msg}");
+}
+
+#[test]
+fn files_load_save_and_report_their_path() {
+    let dir = std::env::temp_dir().join(format!("ibsr_sim_scene_test_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("maze.toml");
+    let maze = Scene::builtin("maze4x4").unwrap();
+    maze.save(&path).unwrap();
+    assert_eq!(Scene::load(&path).unwrap(), maze);
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, MAZE_TOML.replacen("x = 3.25", "x = 9.0", 1)).unwrap();
+    let e = Scene::load(&bad).unwrap_err().to_string();
+    assert!(e.contains("bad.toml") && e.contains("goal"), "{e}");
+    let e = Scene::load(dir.join("missing.toml")).unwrap_err();
+    assert!(matches!(e, SimError::Io { .. }) && e.to_string().contains("missing.toml"));
+    std::fs::remove_dir_all(&dir).unwrap();
+    let e = Scene::builtin("maze5x5").unwrap_err().to_string();
+    assert!(
+        e.contains("maze5x5") && e.contains("maze4x4") && e.contains("scatter6x6"),
+        "{e}"
+    );
+    assert_eq!(Scene::builtin_names(), vec!["maze4x4", "scatter6x6"]);
+}
+
+/// The coordinates documented in `scenes/README.md`, written out independently here.
+#[test]
+fn shipped_scenes_match_their_documented_coordinates() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    assert_eq!(
+        (maze.width, maze.height, maze.cell_size, maze.enclosed),
+        (4.0, 4.0, 0.5, true)
+    );
+    assert_eq!(
+        (maze.start.x, maze.start.y, maze.start.heading_deg),
+        (0.75, 0.75, 0.0)
+    );
+    assert_eq!(
+        (maze.goal.x, maze.goal.y, maze.goal.radius),
+        (3.25, 3.25, 0.5)
+    );
+    let walls: Vec<_> = maze
+        .obstacles
+        .iter()
+        .map(|o| (o.center, o.size, o.angle_deg))
+        .collect();
+    assert_eq!(
+        walls,
+        vec![
+            ([1.0, 1.75], [2.0, 0.1], 0.0),
+            ([2.75, 0.5], [0.1, 1.0], 0.0),
+            ([3.5, 2.75], [1.0, 0.1], 0.0),
+            ([1.75, 3.5], [0.1, 1.0], 0.0),
+        ]
+    );
+    // The paper's sizes: three 0.1 x 1.0 walls and one 0.1 x 2.0.
+    let mut sizes: Vec<_> = maze
+        .obstacles
+        .iter()
+        .map(|o| (o.size[0].min(o.size[1]), o.size[0].max(o.size[1])))
+        .collect();
+    sizes.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(sizes, vec![(0.1, 1.0), (0.1, 1.0), (0.1, 1.0), (0.1, 2.0)]);
+
+    let scatter = Scene::builtin("scatter6x6").unwrap();
+    assert_eq!(
+        (scatter.width, scatter.height, scatter.cell_size),
+        (6.0, 6.0, 0.5)
+    );
+    assert_eq!((scatter.start.x, scatter.start.y), (0.75, 0.75));
+    assert_eq!(
+        (scatter.goal.x, scatter.goal.y, scatter.goal.radius),
+        (5.25, 5.25, 0.5)
+    );
+    let obs: Vec<_> = scatter
+        .obstacles
+        .iter()
+        .map(|o| (o.center, o.size, o.angle_deg))
+        .collect();
+    assert_eq!(
+        obs,
+        vec![
+            ([2.75, 2.6], [1.0, 0.1], -45.0),
+            ([4.25, 4.5], [0.1, 1.0], 0.0),
+            ([1.25, 3.75], [0.5, 0.1], 30.0),
+            ([4.75, 2.25], [0.1, 1.0], 20.0),
+            ([2.25, 4.75], [0.5, 0.1], -30.0),
+        ]
+    );
+    assert!(
+        scatter
+            .obstacles
+            .iter()
+            .all(|o| o.size[0].min(o.size[1]) == 0.1
+                && [0.5, 1.0].contains(&o.size[0].max(o.size[1])))
+    );
+    // Enclosed: four boundary walls outside the area.
+    assert_eq!(scatter.colliders().len(), 5 + 4);
+}
+
+/// Distance from a point to a rotated rectangle, computed here independently.
+fn distance_to_rect(p: [f64; 2], o: &Obstacle) -> f64 {
+    let a = o.angle_deg.to_radians();
+    let (dx, dy) = (p[0] - o.center[0], p[1] - o.center[1]);
+    let (lx, ly) = (a.cos() * dx + a.sin() * dy, -a.sin() * dx + a.cos() * dy);
+    let ex = (lx.abs() - o.size[0] / 2.0).max(0.0);
+    let ey = (ly.abs() - o.size[1] / 2.0).max(0.0);
+    ex.hypot(ey)
+}
+
+fn clearance(scene: &Scene, p: [f64; 2]) -> f64 {
+    scene
+        .colliders()
+        .iter()
+        .map(|o| distance_to_rect(p, o))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Breadth-first search over a lattice of disk centres (spacing h, 8-connected). A node is
+/// usable when its clearance is at least `radius + h/√2`: distance is 1-Lipschitz, so every
+/// point of a lattice edge (length ≤ h√2) is then at least `radius` from every obstacle and
+/// the swept disk is collision-free.
+fn disk_route_exists(scene: &Scene, radius: f64) -> bool {
+    let h = 0.02;
+    let margin = h / std::f64::consts::SQRT_2;
+    let (nx, ny) = (
+        (scene.width / h) as usize + 1,
+        (scene.height / h) as usize + 1,
+    );
+    let free: Vec<bool> = (0..nx * ny)
+        .map(|k| clearance(scene, [(k % nx) as f64 * h, (k / nx) as f64 * h]) >= radius + margin)
+        .collect();
+    let node = |p: [f64; 2]| ((p[0] / h).round() as usize, (p[1] / h).round() as usize);
+    let (s, g) = (
+        node([scene.start.x, scene.start.y]),
+        node([scene.goal.x, scene.goal.y]),
+    );
+    if !(free[s.1 * nx + s.0] && free[g.1 * nx + g.0]) {
+        return false;
+    }
+    let mut seen = vec![false; nx * ny];
+    seen[s.1 * nx + s.0] = true;
+    let mut queue = VecDeque::from([s]);
+    while let Some((i, j)) = queue.pop_front() {
+        if (i, j) == g {
+            return true;
+        }
+        for (dx, dy) in [
+            (1, 0),
+            (1, 1),
+            (0, 1),
+            (-1, 1),
+            (-1, 0),
+            (-1, -1),
+            (0, -1),
+            (1, -1),
+        ] {
+            let (ni, nj) = (i as i64 + dx, j as i64 + dy);
+            if ni < 0 || nj < 0 || ni as usize >= nx || nj as usize >= ny {
+                continue;
+            }
+            let k = nj as usize * nx + ni as usize;
+            if free[k] && !seen[k] {
+                seen[k] = true;
+                queue.push_back((ni as usize, nj as usize));
+            }
+        }
+    }
+    false
+}
+
+#[test]
+fn a_disk_of_radius_0_3_has_a_route_and_the_straight_line_is_blocked() {
+    for name in Scene::builtin_names() {
+        let scene = Scene::builtin(name).unwrap();
+        assert!(
+            disk_route_exists(&scene, 0.3),
+            "{name}: no route for a 0.3 m disk"
+        );
+        // The robot's real swept radius when turning on the spot is ≈ 0.368 m; the routes
+        // leave room for that too.
+        assert!(
+            disk_route_exists(&scene, 0.37),
+            "{name}: no route for a turning robot"
+        );
+        let (s, g) = ([scene.start.x, scene.start.y], [scene.goal.x, scene.goal.y]);
+        let blocked = (0..=10_000).any(|k| {
+            let t = k as f64 / 10_000.0;
+            let p = [s[0] + t * (g[0] - s[0]), s[1] + t * (g[1] - s[1])];
+            scene
+                .obstacles
+                .iter()
+                .any(|o| distance_to_rect(p, o) == 0.0)
+        });
+        assert!(blocked, "{name}: the straight start-goal line is free");
+    }
+    // The search can fail: sealing the maze's only passage north leaves no route.
+    let mut sealed = Scene::builtin("maze4x4").unwrap();
+    sealed
+        .obstacles
+        .push(Obstacle::axis_aligned([3.0, 1.75], [2.0, 0.1]));
+    assert!(!disk_route_exists(&sealed, 0.3));
+    // Narrowing it to 0.65 m lets a 0.3 m disk through but not the turning robot.
+    let mut narrow = Scene::builtin("maze4x4").unwrap();
+    narrow
+        .obstacles
+        .push(Obstacle::axis_aligned([3.325, 1.75], [1.35, 0.1]));
+    assert!(disk_route_exists(&narrow, 0.3) && !disk_route_exists(&narrow, 0.37));
+}
+
+#[test]
+fn cell_paths_join_start_and_goal_without_one_cell_lanes() {
+    for name in Scene::builtin_names() {
+        let scene = Scene::builtin(name).unwrap();
+        let c = scene.cell_size;
+        let (nx, ny) = (
+            (scene.width / c).round() as i64,
+            (scene.height / c).round() as i64,
+        );
+        // A cell is blocked when a lattice of points strictly inside it touches an obstacle.
+        let blocked = |i: i64, j: i64| {
+            if i < 0 || j < 0 || i >= nx || j >= ny {
+                return true;
+            }
+            (1..40).any(|a| {
+                (1..40).any(|b| {
+                    let p = [
+                        (i as f64 + a as f64 / 40.0) * c,
+                        (j as f64 + b as f64 / 40.0) * c,
+                    ];
+                    scene
+                        .obstacles
+                        .iter()
+                        .any(|o| distance_to_rect(p, o) == 0.0)
+                })
+            })
+        };
+        let grid = CellGrid::new(&scene);
+        for j in 0..ny {
+            for i in 0..nx {
+                assert_eq!(
+                    grid.is_blocked(i, j),
+                    blocked(i, j),
+                    "{name}: cell ({i}, {j})"
+                );
+            }
+        }
+        let lane = |i: i64, j: i64| {
+            (blocked(i - 1, j) && blocked(i + 1, j)) || (blocked(i, j - 1) && blocked(i, j + 1))
+        };
+        let usable = |i: i64, j: i64| !blocked(i, j) && !lane(i, j);
+        let start = ((scene.start.x / c) as i64, (scene.start.y / c) as i64);
+        let goal = ((scene.goal.x / c) as i64, (scene.goal.y / c) as i64);
+        let mut dist = vec![usize::MAX; (nx * ny) as usize];
+        dist[(start.1 * nx + start.0) as usize] = 0;
+        let mut queue = VecDeque::from([start]);
+        while let Some((i, j)) = queue.pop_front() {
+            let d = dist[(j * nx + i) as usize];
+            for (dx, dy) in [
+                (1, 0),
+                (1, 1),
+                (0, 1),
+                (-1, 1),
+                (-1, 0),
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+            ] {
+                let (ni, nj) = (i + dx, j + dy);
+                // No corner cutting: a diagonal move needs both side cells free.
+                if !usable(ni, nj) || blocked(i + dx, j) || blocked(i, j + dy) {
+                    continue;
+                }
+                let k = (nj * nx + ni) as usize;
+                if dist[k] == usize::MAX {
+                    dist[k] = d + 1;
+                    queue.push_back((ni, nj));
+                }
+            }
+        }
+        let d = dist[(goal.1 * nx + goal.0) as usize];
+        assert!(d != usize::MAX, "{name}: no lane-free cell path");
+        // The crate's own search agrees on the length.
+        let path = grid
+            .shortest_path(
+                (start.0 as usize, start.1 as usize),
+                (goal.0 as usize, goal.1 as usize),
+                true,
+            )
+            .unwrap();
+        assert_eq!(path.len() - 1, d, "{name}");
+        // And the straight diagonal of cells is not that path: the walls force a detour.
+        let chebyshev = (goal.0 - start.0).abs().max((goal.1 - start.1).abs()) as usize;
+        assert!(
+            d > chebyshev,
+            "{name}: the cell path is not longer than the straight one"
+        );
+    }
+}

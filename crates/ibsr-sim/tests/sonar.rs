@@ -1,0 +1,259 @@
+//! Sonar readings against analytic geometry and a brute-force reference.
+
+mod common;
+
+use ibsr_sim::rapier2d::math::{Pose as RPose, Vector};
+use ibsr_sim::rapier2d::parry::query::{Ray, RayCast};
+use ibsr_sim::rapier2d::parry::shape::Cuboid;
+use ibsr_sim::sonar::{SonarTarget, cone_reading, count_within};
+use ibsr_sim::{Obstacle, PhysicsConfig, Pose, SonarNoise, World};
+use proptest::prelude::*;
+
+/// Tolerance on readings (m): single-precision parry queries.
+const TOL: f64 = 1e-4;
+const HALF: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// The sonar poses from DESIGN.md §4, written here independently of the crate's table.
+const MOUNTS: [(f64, f64, f64); 16] = [
+    (0.069, 0.136, 90.0),
+    (0.114, 0.119, 50.0),
+    (0.148, 0.078, 30.0),
+    (0.166, 0.027, 10.0),
+    (0.166, -0.027, -10.0),
+    (0.148, -0.078, -30.0),
+    (0.114, -0.119, -50.0),
+    (0.069, -0.136, -90.0),
+    (-0.157, -0.136, -90.0),
+    (-0.203, -0.119, -130.0),
+    (-0.237, -0.078, -150.0),
+    (-0.255, -0.027, -170.0),
+    (-0.255, 0.027, 170.0),
+    (-0.237, 0.078, 150.0),
+    (-0.203, 0.119, 130.0),
+    (-0.157, 0.136, 90.0),
+];
+
+fn readings(obstacles: Vec<Obstacle>, pose: Pose) -> [f64; 16] {
+    let scene = common::open_scene(8.0, obstacles, (pose.x, pose.y, pose.theta.to_degrees()));
+    let world = World::with_robot_at(&scene, &PhysicsConfig::default(), pose).unwrap();
+    let mut out = [0.0; 16];
+    world.sonar(&mut out);
+    out
+}
+
+/// Sensor `i`'s apex and axis (rad) in the world for a robot at `pose`.
+fn sensor(pose: Pose, i: usize) -> ([f64; 2], f64) {
+    let (x, y, deg) = MOUNTS[i];
+    let (s, c) = pose.theta.sin_cos();
+    (
+        [pose.x + c * x - s * y, pose.y + s * x + c * y],
+        pose.theta + deg.to_radians(),
+    )
+}
+
+#[test]
+fn a_wall_ahead_reads_its_perpendicular_or_edge_distance() {
+    // Wall face at x = 2.95, spanning y in [0, 4].
+    let wall = Obstacle::axis_aligned([3.0, 2.0], [0.1, 4.0]);
+    for &heading_deg in &[0.0f64, 20.0, -8.0] {
+        let pose = Pose::new(2.0, 2.0, heading_deg.to_radians());
+        let r = readings(vec![wall], pose);
+        for (i, &reading) in r.iter().enumerate() {
+            let (apex, axis) = sensor(pose, i);
+            let gap = 2.95 - apex[0];
+            // Angle between the cone's axis and the wall normal (+x): if the normal lies in
+            // the cone, the perpendicular distance; otherwise the nearer edge ray's hit.
+            let off = axis.sin().atan2(axis.cos()).abs();
+            let expected = if off <= HALF {
+                gap
+            } else if off - HALF < std::f64::consts::FRAC_PI_2 {
+                gap / (off - HALF).cos()
+            } else {
+                f64::INFINITY
+            };
+            let expected = expected.min(1.0);
+            assert!(
+                (reading - expected).abs() < TOL,
+                "heading {heading_deg}, sensor {i}: {reading} vs {expected}"
+            );
+        }
+        assert!(r[3] < 1.0 && r[4] < 1.0, "the front sensors see the wall");
+        assert!(
+            r[8..].iter().all(|&x| x == 1.0),
+            "the rear ring sees nothing"
+        );
+    }
+}
+
+#[test]
+fn an_obstacle_at_the_cone_edge_is_seen_only_inside() {
+    // A small box whose nearest corner sits just inside / just outside sensor 3's left edge.
+    let pose = Pose::new(2.0, 2.0, 0.0);
+    let (apex, axis) = sensor(pose, 3);
+    for &(delta_deg, seen) in &[(-0.5f64, true), (0.5, false)] {
+        let ang = axis + HALF + delta_deg.to_radians();
+        let d = 0.6;
+        // The box's bottom-right corner at distance d along `ang`, the box extending up-left,
+        // away from the cone.
+        let corner = [apex[0] + d * ang.cos(), apex[1] + d * ang.sin()];
+        let b = Obstacle::axis_aligned([corner[0] - 0.05, corner[1] + 0.05], [0.1, 0.1]);
+        let r = readings(vec![b], pose);
+        if seen {
+            assert!(r[3] < d + 0.01, "inside the edge: {}", r[3]);
+            assert!(r[3] > d - 0.05);
+        } else {
+            assert_eq!(r[3], 1.0, "outside the edge");
+        }
+    }
+}
+
+#[test]
+fn a_thin_post_between_the_rays_of_a_fan_is_still_seen() {
+    let pose = Pose::new(2.0, 2.0, 0.0);
+    let (apex, axis) = sensor(pose, 3);
+    let ang = axis + 4.0f64.to_radians();
+    let d = 0.7;
+    let post = Obstacle::axis_aligned(
+        [apex[0] + d * ang.cos(), apex[1] + d * ang.sin()],
+        [0.01, 0.01],
+    );
+    // A five-ray fan over the cone (every 7.5°) misses the post entirely...
+    let (pp, ps) = (
+        RPose::new(
+            Vector::new(post.center[0] as f32, post.center[1] as f32),
+            0.0,
+        ),
+        Cuboid::new(Vector::new(0.005, 0.005)),
+    );
+    for k in -2..=2 {
+        let a = axis + f64::from(k) * 7.5f64.to_radians();
+        let ray = Ray::new(
+            Vector::new(apex[0] as f32, apex[1] as f32),
+            Vector::new(a.cos() as f32, a.sin() as f32),
+        );
+        assert!(
+            ps.cast_ray(&pp, &ray, 1.0, true).is_none(),
+            "fan ray {k} hit"
+        );
+    }
+    // ...but the cone reads the distance to its nearest point.
+    let r = readings(vec![post], pose);
+    assert!((r[3] - (d - 0.005)).abs() < 0.002, "{}", r[3]);
+}
+
+#[test]
+fn nothing_in_range_reads_the_range_and_the_own_body_is_ignored() {
+    // Some apexes of the rear ring lie inside the robot's own body box (it reaches 0.30 m
+    // behind the axle): were the body a target they would read 0.
+    let far = Obstacle::axis_aligned([7.5, 7.5], [0.2, 0.2]);
+    for &theta in &[0.0, 1.0, -2.5] {
+        let r = readings(vec![far], Pose::new(2.0, 2.0, theta));
+        assert_eq!(r, [1.0; 16]);
+    }
+}
+
+#[test]
+fn safe_distance_counts() {
+    assert_eq!(count_within(&[0.1, 0.3, 0.19, 1.0], 0.2), 2);
+    assert_eq!(count_within(&[0.2, 1.0], 0.2), 0);
+}
+
+#[test]
+fn noise_is_seeded_bounded_and_off_by_default() {
+    let clean = [0.5; 16];
+    let mut a = clean;
+    SonarNoise::default().apply(&mut a, 1.0, &mut ibsr_core::Rng::new(1));
+    assert_eq!(a, clean);
+    let noise = SonarNoise {
+        range_std: 0.05,
+        dropout: 0.2,
+    };
+    noise.validate().unwrap();
+    let (mut a, mut b) = (clean, clean);
+    noise.apply(&mut a, 1.0, &mut ibsr_core::Rng::new(7));
+    noise.apply(&mut b, 1.0, &mut ibsr_core::Rng::new(7));
+    assert_eq!(a, b);
+    assert!(a.iter().all(|&x| (0.0..=1.0).contains(&x)));
+    assert!(a.iter().any(|&x| x != 0.5));
+    // Over many draws the dropout rate and the noise spread match their parameters.
+    let mut rng = ibsr_core::Rng::new(3);
+    let (mut drops, mut sum2, mut n) = (0usize, 0.0, 0usize);
+    for _ in 0..2000 {
+        let mut r = clean;
+        noise.apply(&mut r, 1.0, &mut rng);
+        for x in r {
+            if x == 1.0 {
+                drops += 1;
+            } else {
+                sum2 += (x - 0.5) * (x - 0.5);
+                n += 1;
+            }
+        }
+    }
+    let rate = drops as f64 / 32000.0;
+    assert!((rate - 0.2).abs() < 0.01, "dropout rate {rate}");
+    let std = (sum2 / n as f64).sqrt();
+    assert!((std - 0.05).abs() < 0.003, "noise std {std}");
+    assert!(
+        SonarNoise {
+            range_std: -1.0,
+            dropout: 0.0
+        }
+        .validate()
+        .is_err()
+    );
+    assert!(
+        SonarNoise {
+            range_std: 0.0,
+            dropout: 1.5
+        }
+        .validate()
+        .is_err()
+    );
+}
+
+/// Brute force: the nearest of dense samples of the box boundary that lie in the cone of
+/// half-angle `half` and within the range.
+fn brute_force(apex: [f64; 2], axis: f64, half: f64, o: &Obstacle) -> f64 {
+    let c = o.corners();
+    let mut best = 1.0f64;
+    let n = 4000;
+    for k in 0..4 {
+        let (a, b) = (c[k], c[(k + 1) % 4]);
+        for j in 0..=n {
+            let t = j as f64 / n as f64;
+            let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+            let (dx, dy) = (p[0] - apex[0], p[1] - apex[1]);
+            let d = dx.hypot(dy);
+            let off = (dy.atan2(dx) - axis)
+                .sin()
+                .atan2((dy.atan2(dx) - axis).cos());
+            if off.abs() <= half && d < best {
+                best = d;
+            }
+        }
+    }
+    best
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    #[test]
+    fn cone_reading_matches_brute_force_over_random_boxes(
+        cx in -1.2f64..1.2, cy in -1.2f64..1.2,
+        w in 0.01f64..0.6, h in 0.01f64..0.6,
+        angle in -180.0f64..180.0,
+        axis in -3.1f64..3.1,
+    ) {
+        let o = Obstacle { center: [cx, cy], size: [w, h], angle_deg: angle };
+        prop_assume!(!o.contains([0.0, 0.0]));
+        let target = SonarTarget::new(&o);
+        let exact = cone_reading([0.0, 0.0], axis, HALF, 1.0, std::slice::from_ref(&target));
+        // Sampling can only miss the true minimum, so it bounds the exact reading from
+        // above; a slightly wider cone's samples (spacing ≤ 0.15 mm) bound it from below.
+        let upper = brute_force([0.0, 0.0], axis, HALF, &o);
+        let lower = brute_force([0.0, 0.0], axis, HALF + 0.2f64.to_radians(), &o);
+        prop_assert!(exact <= upper + TOL, "exact {exact} > brute force {upper}");
+        prop_assert!(exact >= lower - 5e-3 * lower.max(0.01) - TOL, "exact {exact} < wide brute force {lower}");
+    }
+}

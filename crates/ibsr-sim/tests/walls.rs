@@ -1,0 +1,168 @@
+//! Driving at full speed into walls never leaves the body inside or beyond them.
+
+use ibsr_sim::rapier2d::math::{Pose as RPose, Vector};
+use ibsr_sim::rapier2d::parry::query;
+use ibsr_sim::rapier2d::parry::shape::Cuboid;
+use ibsr_sim::robot::{BODY_LENGTH, BODY_OFFSET, BODY_WIDTH, MAX_WHEEL_SPEED};
+use ibsr_sim::{Obstacle, PhysicsConfig, Pose, Scene, WheelSpeeds, World};
+
+/// The deepest overlap tolerated (m): rapier resolves contacts up to its allowed linear
+/// error (~1 mm); 5 mm is still far below any wall thickness.
+const MAX_PENETRATION: f64 = 0.005;
+
+fn rect(o: &Obstacle) -> (RPose, Cuboid) {
+    (
+        RPose::new(
+            Vector::new(o.center[0] as f32, o.center[1] as f32),
+            o.angle_deg.to_radians() as f32,
+        ),
+        Cuboid::new(Vector::new(o.size[0] as f32 / 2.0, o.size[1] as f32 / 2.0)),
+    )
+}
+
+fn body(p: Pose) -> (RPose, Cuboid) {
+    let c = (
+        p.x - BODY_OFFSET * p.theta.cos(),
+        p.y - BODY_OFFSET * p.theta.sin(),
+    );
+    (
+        RPose::new(Vector::new(c.0 as f32, c.1 as f32), p.theta as f32),
+        Cuboid::new(Vector::new(
+            BODY_LENGTH as f32 / 2.0,
+            BODY_WIDTH as f32 / 2.0,
+        )),
+    )
+}
+
+/// Asserts that the body overlaps no collider by more than the tolerance, and that its
+/// reference point stays inside the area.
+fn assert_clear(scene: &Scene, p: Pose, what: &str) {
+    let (bp, bs) = body(p);
+    for (i, o) in scene.colliders().iter().enumerate() {
+        let (op, os) = rect(o);
+        if let Some(c) = query::contact(&bp, &bs, &op, &os, 0.0).unwrap() {
+            assert!(
+                f64::from(c.dist) > -MAX_PENETRATION,
+                "{what}: body at {p:?} penetrates collider {i} by {} (dt {})",
+                -c.dist,
+                0
+            );
+        }
+    }
+    assert!(
+        (0.0..=scene.width).contains(&p.x) && (0.0..=scene.height).contains(&p.y),
+        "{what}: robot left the area: {p:?}"
+    );
+}
+
+fn drive(
+    scene: &Scene,
+    start: Pose,
+    wheels: WheelSpeeds,
+    dt: f64,
+    steps: usize,
+    what: &str,
+) -> World {
+    let config = PhysicsConfig {
+        dt,
+        ..PhysicsConfig::default()
+    };
+    let mut world = World::with_robot_at(scene, &config, start).unwrap();
+    let mut touched = false;
+    for _ in 0..steps {
+        touched |= world.step(wheels);
+        assert_clear(scene, world.pose(), what);
+    }
+    assert!(touched, "{what}: the robot never reached the wall");
+    world
+}
+
+#[test]
+fn full_speed_into_a_wall_never_passes_it() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    let full = WheelSpeeds::new(MAX_WHEEL_SPEED, MAX_WHEEL_SPEED);
+    for &dt in &[0.01, 0.05, 0.2] {
+        // East into the south wall's pocket wall (x = 2.7..2.8).
+        let w = drive(
+            &maze,
+            Pose::new(0.75, 0.75, 0.0),
+            full,
+            dt,
+            (20.0 / dt) as usize,
+            "east",
+        );
+        assert!(
+            w.pose().x < 2.7,
+            "dt {dt}: crossed the wall: {:?}",
+            w.pose()
+        );
+        // North into the long wall (y = 1.7..1.8) from below.
+        let w = drive(
+            &maze,
+            Pose::new(1.0, 0.75, 90f64.to_radians()),
+            full,
+            dt,
+            (20.0 / dt) as usize,
+            "north",
+        );
+        assert!(
+            w.pose().y < 1.7,
+            "dt {dt}: crossed the wall: {:?}",
+            w.pose()
+        );
+        // Diagonally into the south-west corner of the enclosure.
+        drive(
+            &maze,
+            Pose::new(0.75, 0.75, 225f64.to_radians()),
+            full,
+            dt,
+            (20.0 / dt) as usize,
+            "corner",
+        );
+        // Diagonally into the long wall.
+        let w = drive(
+            &maze,
+            Pose::new(0.75, 0.75, 60f64.to_radians()),
+            full,
+            dt,
+            (20.0 / dt) as usize,
+            "diagonal",
+        );
+        assert!(
+            w.pose().y < 1.7,
+            "dt {dt}: crossed the wall: {:?}",
+            w.pose()
+        );
+    }
+}
+
+#[test]
+fn spinning_and_arcing_against_walls_never_penetrates() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    let cases = [
+        WheelSpeeds::new(MAX_WHEEL_SPEED, -MAX_WHEEL_SPEED),
+        WheelSpeeds::new(6.0, MAX_WHEEL_SPEED),
+        WheelSpeeds::new(-MAX_WHEEL_SPEED, -10.0),
+    ];
+    for wheels in cases {
+        // Start just below the long wall, closer than the turning radius.
+        drive(
+            &maze,
+            Pose::new(1.0, 1.35, 0.4),
+            wheels,
+            0.05,
+            400,
+            &format!("{wheels:?}"),
+        );
+    }
+}
+
+#[test]
+fn a_thin_wall_stops_a_fast_robot_with_large_sub_steps() {
+    // A 2 cm wall; at full speed a 0.25 s sub-step moves 0.3 m, far more than its thickness.
+    let mut scene = Scene::builtin("maze4x4").unwrap();
+    scene.obstacles = vec![Obstacle::axis_aligned([2.0, 2.0], [0.02, 3.0])];
+    let full = WheelSpeeds::new(MAX_WHEEL_SPEED, MAX_WHEEL_SPEED);
+    let w = drive(&scene, Pose::new(0.75, 2.0, 0.0), full, 0.25, 80, "thin");
+    assert!(w.pose().x < 1.99, "crossed the thin wall: {:?}", w.pose());
+}
