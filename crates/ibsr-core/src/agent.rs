@@ -266,7 +266,7 @@ impl Temperature {
 /// (for on-policy learners, before the update), then [`Agent::learn`]; [`Agent::begin_episode`]
 /// at every episode start resets traces, temperature and the LRLE window (Q is kept).
 /// [`crate::train::train`] runs exactly this cycle.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Agent {
     pub(crate) config: AgentConfig,
     pub(crate) space: StateSpace,
@@ -279,6 +279,20 @@ pub struct Agent {
     z: Vec<f64>,
     /// Bias, then Boltzmann weights.
     scratch: Vec<f64>,
+}
+
+/// Two agents are equal when everything that decides their future behaviour is (scratch
+/// buffers excluded).
+impl PartialEq for Agent {
+    fn eq(&self, other: &Self) -> bool {
+        self.config == other.config
+            && self.space == other.space
+            && self.n_actions == other.n_actions
+            && self.learner == other.learner
+            && self.bias == other.bias
+            && self.temperature == other.temperature
+            && self.rng == other.rng
+    }
 }
 
 impl Agent {

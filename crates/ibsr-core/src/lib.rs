@@ -52,6 +52,7 @@ pub mod env;
 pub mod error;
 pub mod gridworld;
 pub mod learner;
+pub mod persist;
 pub mod rng;
 pub mod select;
 pub mod space;
