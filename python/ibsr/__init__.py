@@ -13,12 +13,15 @@ from ibsr._core import (
     InvalidFeaturesError,
     InvalidParameterError,
     PersistError,
+    QLearning,
     SceneError,
     ShapeMismatchError,
     StateOutOfRangeError,
     StateSpace,
     StateSpaceSizeError,
+    TrueOnlineSarsa,
     __version__,
+    boltzmann,
 )
 
 __all__ = [
@@ -29,10 +32,13 @@ __all__ = [
     "InvalidFeaturesError",
     "InvalidParameterError",
     "PersistError",
+    "QLearning",
     "SceneError",
     "ShapeMismatchError",
     "StateOutOfRangeError",
     "StateSpace",
     "StateSpaceSizeError",
+    "TrueOnlineSarsa",
     "__version__",
+    "boltzmann",
 ]

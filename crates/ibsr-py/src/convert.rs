@@ -1,5 +1,7 @@
 //! Conversions between Python values and the plain Rust values core and sim take.
 
+use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
 
 use crate::errors::{Kind, new_err};
@@ -17,6 +19,19 @@ pub fn state_index(state: i64, n_states: usize) -> PyResult<usize> {
         })
 }
 
+/// An action index from Python: negative values are out of range, not an `OverflowError`.
+pub fn action_index(action: i64, n_actions: usize) -> PyResult<usize> {
+    usize::try_from(action)
+        .ok()
+        .filter(|&a| a < n_actions)
+        .ok_or_else(|| {
+            new_err(
+                Kind::ActionOutOfRange,
+                format!("action {action} out of range: there are {n_actions} actions"),
+            )
+        })
+}
+
 /// A non-negative count or size (`name` says which, for the message).
 pub fn count(name: &str, value: i64) -> PyResult<usize> {
     usize::try_from(value).map_err(|_| {
@@ -25,4 +40,60 @@ pub fn count(name: &str, value: i64) -> PyResult<usize> {
             format!("invalid parameter `{name}` = {value}: must be >= 0"),
         )
     })
+}
+
+/// Any array-like of numbers as `f64` values in C order, with its shape.
+pub fn f64_array(name: &str, value: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = value.extract().map_err(|e| {
+        pyo3::exceptions::PyTypeError::new_err(format!("`{name}` must be an array of numbers: {e}"))
+    })?;
+    let view = array.as_array();
+    let shape = view.shape().to_vec();
+    Ok((view.iter().copied().collect(), shape))
+}
+
+/// A `(rows, cols)` table from any array-like, checked to have exactly that shape.
+pub fn f64_table(
+    name: &str,
+    value: &Bound<'_, PyAny>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Vec<f64>> {
+    let (data, shape) = f64_array(name, value)?;
+    if shape != [rows, cols] {
+        return Err(new_err(
+            Kind::ShapeMismatch,
+            format!("shape mismatch for `{name}`: expected ({rows}, {cols}), got {shape:?}"),
+        ));
+    }
+    Ok(data)
+}
+
+/// A 1-D vector from any array-like.
+pub fn f64_vector(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let (data, shape) = f64_array(name, value)?;
+    if shape.len() != 1 {
+        return Err(new_err(
+            Kind::ShapeMismatch,
+            format!("shape mismatch for `{name}`: expected a 1-D array, got shape {shape:?}"),
+        ));
+    }
+    Ok(data)
+}
+
+/// A row-major `rows × cols` slice as a new NumPy array.
+pub fn table_to_numpy<'py>(
+    py: Python<'py>,
+    data: &[f64],
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let array = Array2::from_shape_vec((rows, cols), data.to_vec())
+        .map_err(|e| new_err(Kind::ShapeMismatch, e.to_string()))?;
+    Ok(array.into_pyarray(py))
+}
+
+/// A slice as a new 1-D NumPy array.
+pub fn vector_to_numpy<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, data)
 }

@@ -169,6 +169,8 @@ pub fn kind_of_core(e: &ibsr_core::Error) -> Kind {
         E::InvalidSize(_) => Kind::StateSpaceSize,
         E::ShapeMismatch { .. } => Kind::ShapeMismatch,
         E::Env(_) => Kind::Env,
+        E::Io { .. } | E::InvalidFile { .. } => Kind::Persist,
+        E::InvalidConfig(_) => Kind::Config,
         _ => Kind::Ibsr,
     }
 }

@@ -9,6 +9,8 @@ use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod learners;
+mod select;
 mod space;
 
 /// The native core of the `ibsr` Python package.
@@ -17,5 +19,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     m.add_class::<space::PyStateSpace>()?;
+    m.add_class::<learners::PyQLearning>()?;
+    m.add_class::<learners::PyTrueOnlineSarsa>()?;
+    m.add_function(wrap_pyfunction!(select::boltzmann, m)?)?;
     Ok(())
 }

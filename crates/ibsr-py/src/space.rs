@@ -1,10 +1,12 @@
 //! `ibsr.StateSpace`: factored discrete state spaces.
 
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::convert::{count, state_index};
+use crate::convert::{count, f64_array, state_index, vector_to_numpy};
 use crate::errors::IntoPyResult;
+use crate::errors::{Kind, new_err};
 
 /// A state space of n discrete input variables x_1..x_n with sizes k_1..k_n.
 ///
@@ -80,6 +82,36 @@ impl PyStateSpace {
     fn features<'py>(&self, py: Python<'py>, state: i64) -> PyResult<Bound<'py, PyTuple>> {
         let s = state_index(state, self.inner.n_states())?;
         PyTuple::new(py, self.inner.features(s).py()?)
+    }
+
+    /// The QBIASSR bias vector of ``state`` for the Q table ``q`` of shape
+    /// (n_states, n_actions): for each input variable x_i, the mean of Q(ss, .) over the k_i
+    /// states ss that agree with ``state`` on every other input (``state`` itself and
+    /// unvisited states included), averaged over the n inputs (DESIGN.md §3.3).
+    ///
+    /// Raises ShapeMismatchError if ``q`` does not have n_states rows and at least one column,
+    /// StateOutOfRangeError for a bad ``state``.
+    fn bias<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        state: i64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (table, shape) = f64_array("q", q)?;
+        let n_states = self.inner.n_states();
+        if shape.len() != 2 || shape[0] != n_states || shape[1] == 0 {
+            return Err(new_err(
+                Kind::ShapeMismatch,
+                format!(
+                    "shape mismatch for `q`: expected ({n_states}, n_actions) with \
+                     n_actions >= 1, got {shape:?}"
+                ),
+            ));
+        }
+        let s = state_index(state, n_states)?;
+        let mut out = vec![0.0; shape[1]];
+        ibsr_core::select::q_bias(&self.inner, &table, shape[1], s, &mut out).py()?;
+        Ok(vector_to_numpy(py, &out))
     }
 
     fn __len__(&self) -> usize {

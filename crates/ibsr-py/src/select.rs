@@ -1,0 +1,48 @@
+//! Action-selection functions: the Boltzmann distribution.
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+
+use crate::convert::{f64_vector, vector_to_numpy};
+use crate::errors::IntoPyResult;
+
+/// The Boltzmann (softmax) distribution over scores ``z`` at ``temperature`` T:
+/// ``p_a ∝ exp((z_a - max z) / T)``, as a new float64 array.
+///
+/// T = 0 is the greedy limit: the maximal scores share the probability equally. Never NaN,
+/// never overflows, whatever the scores (down to T = 1e-300). Raises InvalidParameterError
+/// for a negative, NaN or infinite temperature or a non-finite score.
+#[pyfunction]
+pub fn boltzmann<'py>(
+    py: Python<'py>,
+    z: &Bound<'py, PyAny>,
+    temperature: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let z = f64_vector("z", z)?;
+    let mut out = vec![0.0; z.len()];
+    ibsr_core::select::boltzmann(&z, temperature, &mut out)
+        .map_err(|e| match e {
+            // Core calls the vector `scores`; name the argument as the caller spelled it.
+            ibsr_core::Error::InvalidParameter {
+                name: "scores",
+                value,
+                expected,
+            } => ibsr_core::Error::InvalidParameter {
+                name: "z",
+                value,
+                expected,
+            },
+            ibsr_core::Error::ShapeMismatch {
+                name: "scores",
+                expected,
+                actual,
+            } => ibsr_core::Error::ShapeMismatch {
+                name: "z",
+                expected,
+                actual,
+            },
+            other => other,
+        })
+        .py()?;
+    Ok(vector_to_numpy(py, &out))
+}
