@@ -1,0 +1,197 @@
+"""ibsr.experiment's aggregation and output files, on run records built in the test.
+
+The records here have the layout ``ibsr._core.run_experiment`` documents; their values are
+chosen so every metric has a hand-computable answer. The end-to-end path through the real
+runner is tested in test_cli.py.
+"""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from ibsr import experiment
+
+
+def make_record(rewards, first_goal, collisions, path, cpu=(1.0, 2.0, 3.5), traps=None):
+    rewards = np.asarray(rewards, dtype=np.float64)
+    episodes, steps = rewards.shape
+    rec = {
+        "rewards": rewards,
+        "average_reward": np.cumsum(rewards, axis=1) / np.arange(1, steps + 1),
+        "reached_goal": np.asarray(first_goal) >= 0,
+        "first_goal_step": np.asarray(first_goal, dtype=np.int64),
+        "collisions": np.asarray(collisions, dtype=np.int64),
+        "path_length": np.asarray(path, dtype=np.float64),
+        "trajectory": np.zeros((episodes, steps + 1, 2)),
+        "cpu_learner_s": cpu[0],
+        "cpu_env_s": cpu[1],
+        "cpu_total_s": cpu[2],
+        "steps": episodes * steps,
+    }
+    if traps is not None:
+        rec["traps"] = np.asarray(traps, dtype=np.int64)
+    return rec
+
+
+def two_runs():
+    # Run 0: episode means 1.0 and 3.0; reaches the goal in episode 1 at step 2.
+    r0 = make_record([[1, 1, 1, 1], [3, 3, 3, 3]], [-1, 2], [1, 0], [2.0, 4.0], traps=[0, 2])
+    # Run 1: episode means -1.0 and 0.0; reaches at steps 1 and 3.
+    r1 = make_record([[-1, -1, -1, -1], [0, 0, 0, 0]], [1, 3], [3, 5], [1.0, 1.0], traps=[1, 1])
+    return [r0, r1]
+
+
+def test_stack_runs_shapes_and_never_reached_is_nan():
+    a = experiment.stack_runs(two_runs())
+    assert (a.n_runs, a.n_episodes, a.steps_per_episode) == (2, 2, 4)
+    assert math.isnan(a.first_goal_step[0, 0]) and a.first_goal_step[0, 1] == 2
+    assert a.trajectory.shape == (2, 2, 5, 2)
+
+
+def test_per_run_metrics_by_hand():
+    m = experiment.per_run_metrics(experiment.stack_runs(two_runs()))
+    assert m["mean_average_reward"].tolist() == [2.0, -0.5]
+    assert m["final_episode_average_reward"].tolist() == [3.0, 0.0]
+    assert m["success_rate"].tolist() == [0.5, 1.0]
+    assert m["first_goal_step"].tolist() == [2.0, 2.0]
+    assert m["collisions"].tolist() == [0.5, 4.0]
+    assert m["path_length"].tolist() == [3.0, 1.0]
+    assert m["traps"].tolist() == [1.0, 1.0]
+    # CPU seconds per simulated step: 8 steps per run.
+    assert m["cpu_learner"].tolist() == [1.0 / 8] * 2
+    assert m["cpu_total"].tolist() == [3.5 / 8] * 2
+
+
+def test_summary_means_cis_and_per_episode():
+    s = experiment.summarize_cell(experiment.stack_runs(two_runs()), seed=0, n_resamples=500)
+    mar = s["mean_average_reward"]
+    assert mar["mean"] == pytest.approx(0.75) and mar["n"] == 2
+    # Two runs: every resample mean is one of -0.5, 0.75, 2.0.
+    assert mar["ci95"][0] == pytest.approx(-0.5) and mar["ci95"][1] == pytest.approx(2.0)
+    assert s["success_rate"]["mean"] == 0.75
+    assert s["runs_reaching_goal"] == 2
+    assert s["trap_events_total"] == 4
+    assert s["cpu_time_per_step_s"]["simulator"]["mean"] == pytest.approx(2.0 / 8)
+    pe = s["per_episode"]
+    assert [e["mean"] for e in pe["final_average_reward"]] == [0.0, 1.5]
+    assert [e["mean"] for e in pe["success_rate"]] == [0.5, 1.0]
+    # Episode 0: only run 1 reached the goal (step 1).
+    assert pe["first_goal_step"][0] == {"mean": 1.0, "ci95": [1.0, 1.0], "n": 1}
+
+
+def test_first_goal_step_is_null_when_no_run_reaches_the_goal():
+    recs = [make_record([[0, 0]], [-1], [0], [0.0]) for _ in range(3)]
+    s = experiment.summarize_cell(experiment.stack_runs(recs), n_resamples=100)
+    assert s["first_goal_step"] == {"mean": None, "ci95": [None, None], "n": 0}
+    assert s["success_rate"]["mean"] == 0.0
+    assert "traps" not in s
+
+
+def test_curve_bands_mean_is_the_mean_of_running_means():
+    a = experiment.stack_runs(two_runs())
+    b = experiment.curve_bands(a, n_resamples=200)
+    assert b["mean_average_reward"].shape == (2, 4)
+    assert np.allclose(b["mean_average_reward"], [[0.0] * 4, [1.5] * 4])
+    assert np.all(b["ci95_lo"] <= b["mean_average_reward"])
+    assert np.all(b["mean_average_reward"] <= b["ci95_hi"])
+
+
+def test_stack_runs_rejects_missing_fields_and_ragged_runs():
+    recs = two_runs()
+    del recs[1]["collisions"]
+    with pytest.raises(ValueError, match="collisions"):
+        experiment.stack_runs(recs)
+    recs = two_runs()
+    recs[1] = make_record([[1, 1, 1]] * 2, [1, 1], [0, 0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="rewards"):
+        experiment.stack_runs(recs)
+    with pytest.raises(ValueError, match="no run records"):
+        experiment.stack_runs([])
+
+
+def cell(scene, learner, records):
+    a = experiment.stack_runs(records)
+    c = experiment.CellResult(scene, "grid", learner, {}, 0, a, 0.1)
+    c.summary = experiment.summarize_cell(a, n_resamples=200)
+    return c
+
+
+def test_markdown_table_has_one_row_per_cell_with_cis():
+    cells = [cell("maze4x4", "q-sr", two_runs()), cell("scatter6x6", "tosl-ibsr", two_runs())]
+    table = experiment.markdown_table(cells)
+    lines = table.strip().splitlines()
+    assert len(lines) == 4
+    assert lines[2].startswith("| maze4x4 | q-sr | 2 | 0.750 [")
+    assert "traps" in lines[0]
+    # CPU µs per step, learner: 1 s / 8 steps = 125000 µs.
+    assert "125000.00" in lines[2]
+
+
+def test_curves_and_episodes_csv_are_tidy(tmp_path):
+    cells = [cell("maze4x4", "q-sr", two_runs())]
+    bands = [experiment.curve_bands(cells[0].arrays, n_resamples=100)]
+    experiment.write_curves_csv(tmp_path / "curves.csv", cells, bands)
+    rows = list(csv.DictReader((tmp_path / "curves.csv").open()))
+    assert len(rows) == 2 * 4
+    assert rows[5] == {
+        "scene": "maze4x4",
+        "learner": "q-sr",
+        "episode": "1",
+        "step": "1",
+        "mean_reward": "1.5",
+        "mean_average_reward": "1.5",
+        "ci95_lo": rows[5]["ci95_lo"],
+        "ci95_hi": rows[5]["ci95_hi"],
+    }
+    ep = list(experiment.episodes_rows(cells[0].arrays, {"scene": "maze4x4"}))
+    assert len(ep) == 4
+    assert ep[0]["first_goal_step"] == -1 and ep[1]["first_goal_step"] == 2
+    assert ep[3]["collisions"] == 5 and ep[3]["traps"] == 1
+
+
+def test_write_json_turns_non_finite_numbers_into_null(tmp_path):
+    p = experiment.write_json(tmp_path / "x.json", {"a": float("nan"), "b": np.float64(2.5)})
+    text = p.read_text()
+    assert json.loads(text) == {"a": None, "b": 2.5}
+    assert "NaN" not in text
+
+
+def test_parameter_grid_is_the_cartesian_product_with_fixed_values():
+    grid = experiment.parameter_grid(
+        ["heuristic_weight=0,1,5", "selection=sample,argmax"], ["lambda=0.5"]
+    )
+    assert len(grid) == 6
+    assert grid[0] == {"lambda": 0.5, "heuristic_weight": 0, "selection": "sample"}
+    assert grid[-1] == {"lambda": 0.5, "heuristic_weight": 5, "selection": "argmax"}
+    assert experiment.parameter_grid([]) == [{}]
+
+
+@pytest.mark.parametrize(
+    ("specs", "fixed", "message"),
+    [
+        (["heuristic_weight"], [], "NAME=V1,V2"),
+        (["=1,2"], [], "NAME=V1,V2"),
+        (["w=1,,2"], [], "empty"),
+        (["w=1,1"], [], "twice"),
+        (["w=1", "w=2"], [], "swept twice"),
+        (["w=1,2"], ["w=3"], "both swept and fixed"),
+        ([], ["w=1,2"], "exactly one value"),
+        (["w=[1]"], [], "scalars"),
+    ],
+)
+def test_parameter_grid_rejects_bad_specs(specs, fixed, message):
+    with pytest.raises(ValueError, match=message):
+        experiment.parameter_grid(specs, fixed)
+
+
+def test_progress_bar_counts_to_the_total(tmp_path):
+    import io
+
+    buf = io.StringIO()
+    bar = experiment.ProgressBar(5, stream=buf)
+    for _ in range(7):
+        bar.advance()
+    assert bar.done == 5
+    assert buf.getvalue().rstrip().splitlines()[-1].startswith("[" + "#" * 30 + "] 5/5 runs")
