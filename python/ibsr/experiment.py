@@ -983,9 +983,60 @@ def task_config(task: str) -> dict[str, Any]:
     return {"task": task}
 
 
+def load_scene(scene: str) -> Any:
+    """An ``ibsr.Scene`` from a builtin name or a scene file (TOML, or a ROS map YAML)."""
+    import ibsr
+
+    if scene in ibsr.Scene.builtin_names():
+        return ibsr.Scene.builtin(scene)
+    if not Path(scene).exists():
+        raise ValueError(
+            f"unknown scene {scene!r}: not a builtin ({', '.join(ibsr.Scene.builtin_names())}) "
+            "and no such file"
+        )
+    return ibsr.Scene.load(scene)
+
+
+def scene_geometry_from_toml(text: str) -> Any:
+    """The walls, start and goal of a scene file (ibsr's scene TOML format) for the figures.
+
+    The format is documented in ``scenes/README.md``: ``width``, ``height``, ``cell_size``,
+    ``[start] x y``, ``[goal] x y radius`` and ``[[obstacles]] center size angle_deg``,
+    metres and degrees, origin at the area's bottom-left corner.
+    """
+    import tomllib
+
+    from ibsr.plots import SceneGeometry, Wall
+
+    d = tomllib.loads(text)
+    walls = tuple(
+        Wall(
+            (float(o["center"][0]), float(o["center"][1])),
+            (float(o["size"][0]), float(o["size"][1])),
+            math.radians(float(o.get("angle_deg", 0.0))),
+        )
+        for o in d.get("obstacles", [])
+    )
+    return SceneGeometry(
+        name=str(d.get("name", "scene")),
+        size=(float(d["width"]), float(d["height"])),
+        walls=walls,
+        start=(float(d["start"]["x"]), float(d["start"]["y"])),
+        goal=(float(d["goal"]["x"]), float(d["goal"]["y"])),
+        goal_radius=float(d["goal"]["radius"]),
+        cell_size=float(d["cell_size"]) if "cell_size" in d else None,
+    )
+
+
 def scene_geometry(scene: str, task: str = "grid") -> Any:
-    """The scene's walls, start and goal for the trajectory figures."""
-    raise NotImplementedError
+    """The geometry of a builtin scene or scene file, for :func:`ibsr.plots.plot_trajectories`.
+
+    The grid lines are drawn only for the ``grid`` task, whose states are those cells.
+    """
+    geometry = scene_geometry_from_toml(load_scene(scene).to_toml())
+    if task != "grid":
+        geometry = dataclasses.replace(geometry, cell_size=None)
+    return geometry
 
 
 def print_info() -> int:
@@ -999,5 +1050,27 @@ def print_info() -> int:
 
 
 def scenes_command(args: Any) -> int:
-    """``ibsr scenes``: list the builtin scenes, print one as TOML, or draw them."""
-    raise NotImplementedError
+    """``ibsr scenes``: list the builtin scenes, print one as TOML, or draw them as PNG."""
+    import ibsr
+    from ibsr import plots
+
+    if args.show:
+        print(load_scene(args.show).to_toml(), end="")
+        return 0
+    names = list(ibsr.Scene.builtin_names())
+    if args.draw:
+        out = Path(args.draw)
+        for name in names:
+            path = plots.plot_trajectories(
+                scene_geometry(name),
+                {},
+                out / f"scene_{_slug(name)}.png",
+                title=name,
+            )
+            print(path)
+        return 0
+    for name in names:
+        geometry = scene_geometry(name)
+        w, h = geometry.size
+        print(f"{name:<12} {w:g} x {h:g} m, {len(geometry.walls)} obstacles")
+    return 0

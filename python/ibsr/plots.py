@@ -213,15 +213,18 @@ def plot_trajectories(
 ) -> Path:
     """Paths of the robot over the scene's walls, start and goal; one panel per learner.
 
-    ``trajectories[learner]`` is an array of shape (points, 2) of positions in metres.
+    ``trajectories[learner]`` is an array of shape (points, 2) of positions in metres. With
+    no trajectories the scene alone is drawn.
     """
-    n = max(1, len(trajectories))
+    panels: list[tuple[str, Any]] = list(trajectories.items()) or [("", None)]
+    n = len(panels)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.4), squeeze=False)
-    for i, (ax, (learner, traj)) in enumerate(zip(axes[0], trajectories.items(), strict=False)):
+    for i, (ax, (learner, traj)) in enumerate(zip(axes[0], panels, strict=True)):
         _draw_scene(ax, scene)
+        if traj is None:  # the scene alone
+            continue
         xy = np.asarray(traj, dtype=np.float64).reshape(-1, 2)
-        idx = np.arange(len(xy)) if len(xy) <= 20 * MAX_PLOTTED_POINTS else _thin(len(xy))
-        ax.plot(xy[idx, 0], xy[idx, 1], color=_colour(learner, i), lw=1.0, alpha=0.85)
+        ax.plot(xy[:, 0], xy[:, 1], color=_colour(learner, i), lw=1.0, alpha=0.85)
         if len(xy):
             ax.plot(*xy[-1], marker="x", color="k", ms=7)
         ax.set_title(learner)
