@@ -10,7 +10,7 @@
 It also times the learners alone on one recorded stream of transitions (no simulator), which
 isolates what each learner implementation costs per step.
 
-    python benches/bench_python.py                    # maze4x4, grid task, 2 × 3600 steps
+    python benches/bench_python.py                    # maze4x4, grid task, 2 x 3600 steps
     python benches/bench_python.py --steps 1000 --episodes 1 --scene scatter6x6
 
 Speed is measured here, never asserted in tests; the figures go to benches/README.md.
@@ -18,17 +18,10 @@ Speed is measured here, never asserted in tests; the figures go to benches/READM
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import platform
-import time
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
-
-import ibsr
 
 ENV_IDS = {
     ("maze4x4", "grid"): "ibsr/Maze4x4-v0",

@@ -118,8 +118,9 @@ def test_reproduce_quick_writes_every_promised_file(quick_run):
             for part in ("learner", "simulator", "total"):
                 cpu = s["cpu_time_per_step_s"][part]
                 assert finite(cpu["mean"]) and cpu["mean"] > 0.0
-            assert s["cpu_time_per_step_s"]["total"]["mean"] >= (
-                s["cpu_time_per_step_s"]["simulator"]["mean"]
+            assert (
+                s["cpu_time_per_step_s"]["total"]["mean"]
+                >= (s["cpu_time_per_step_s"]["simulator"]["mean"])
             )
             assert finite(s["collisions"]["mean"]) and finite(s["path_length"]["mean"])
             fg = s["first_goal_step"]

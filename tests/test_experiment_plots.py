@@ -2,6 +2,7 @@
 
 import matplotlib.image as mpimg
 import numpy as np
+
 from ibsr import plots
 
 

@@ -26,7 +26,7 @@ __all__ = [
     "main",
 ]
 
-#: Default number of independent runs per scene × learner of ``ibsr reproduce``: chosen so
+#: Default number of independent runs per scene x learner of ``ibsr reproduce``: chosen so
 #: the whole default experiment takes about a minute on 2 cores (see the README).
 DEFAULT_RUNS = 8
 
@@ -40,13 +40,13 @@ def _help(text: str) -> dict[str, str]:
 
 @dataclass
 class ReproduceArgs:
-    """Run the paper's comparison: scenes maze4x4 and scatter6x6 × Q-SR, TOSL-QBIASSR,
+    """Run the paper's comparison: scenes maze4x4 and scatter6x6 x Q-SR, TOSL-QBIASSR,
     TOSL-iBSR, many seeded runs each, and write figures, a table and JSON/CSV results."""
 
     exp_name: str = field(default="reproduce", metadata=_help("name of this experiment"))
     seed: int = field(default=1, metadata=_help("base seed; run i uses a seed derived from it"))
     runs: int = field(
-        default=DEFAULT_RUNS, metadata=_help("independent seeded runs per scene × learner")
+        default=DEFAULT_RUNS, metadata=_help("independent seeded runs per scene x learner")
     )
     task: str = field(
         default="grid",
@@ -75,7 +75,7 @@ class ReproduceArgs:
     )
     quick: bool = field(
         default=False,
-        metadata=_help("a run of a few seconds: 2 runs of 2 episodes × 300 steps"),
+        metadata=_help("a run of a few seconds: 2 runs of 2 episodes x 300 steps"),
     )
     out: str | None = field(
         default=None, metadata=_help("output directory (default runs/<run name>)")
@@ -92,7 +92,7 @@ class ReproduceArgs:
 
 @dataclass
 class SweepArgs:
-    """Run one learner over a grid of its parameters × seeds and show each parameter's effect
+    """Run one learner over a grid of its parameters x seeds and show each parameter's effect
     (one tidy table, one sensitivity figure per parameter)."""
 
     exp_name: str = field(default="sweep", metadata=_help("name of this experiment"))
@@ -125,7 +125,7 @@ class SweepArgs:
         default_factory=lambda: ["maze4x4", "scatter6x6"], metadata=_help("scenes")
     )
     quick: bool = field(
-        default=False, metadata=_help("a few seconds: 2 runs of 2 episodes × 300 steps")
+        default=False, metadata=_help("a few seconds: 2 runs of 2 episodes x 300 steps")
     )
     out: str | None = field(
         default=None, metadata=_help("output directory (default runs/<run name>)")

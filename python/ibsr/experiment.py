@@ -1,6 +1,6 @@
 """The experiment protocol: many seeded runs per (scene, learner), their metrics and files.
 
-One *cell* of an experiment is one scene × task × learner × parameter setting, run
+One *cell* of an experiment is one scene x task x learner x parameter setting, run
 ``n_runs`` times with independent seeds. The runs themselves execute in Rust, in parallel,
 with the GIL released (``ibsr._core.run_experiment``); this module turns their records into
 the metrics of the paper's Table 1 with 95 % bootstrap confidence intervals over runs, and
@@ -253,7 +253,7 @@ def best_run(arrays: RunArrays) -> int:
 
 
 def episodes_rows(arrays: RunArrays, labels: Mapping[str, Any]) -> Iterable[dict[str, Any]]:
-    """Tidy rows, one per run × episode, each starting with ``labels`` (scene, learner...)."""
+    """Tidy rows, one per run x episode, each starting with ``labels`` (scene, learner...)."""
     final = arrays.average_reward[:, :, -1]
     for r in range(arrays.n_runs):
         for e in range(arrays.n_episodes):
@@ -350,7 +350,7 @@ def _fmt_ci(s: Mapping[str, Any], scale: float = 1.0, digits: int = 3) -> str:
 
 
 def markdown_table(cells: Sequence[CellResult]) -> str:
-    """A Markdown table like the paper's Table 1, one row per scene × learner."""
+    """A Markdown table like the paper's Table 1, one row per scene x learner."""
     has_traps = any("traps" in c.summary for c in cells)
     head = [
         "scene",
@@ -454,7 +454,7 @@ def write_csv(path: Path, rows: Iterable[Mapping[str, Any]], fieldnames: Sequenc
 
 
 def write_curves_csv(path: Path, cells: Sequence[CellResult], bands: Sequence[Mapping]) -> Path:
-    """The mean/CI curves, tidy: one row per scene × learner × episode × step.
+    """The mean/CI curves, tidy: one row per scene x learner x episode x step.
 
     Columns: scene, learner, episode, step, mean_reward, mean_average_reward, ci95_lo,
     ci95_hi (means over runs; the band is the pointwise 95 % bootstrap CI over runs). The
@@ -472,10 +472,8 @@ def write_curves_csv(path: Path, cells: Sequence[CellResult], bands: Sequence[Ma
         prefix = f"{cell.scene},{cell.learner},"
         body = np.column_stack([ep, st, *cols])
         for row in body:
-            buf.write(
-                prefix
-                + f"{int(row[0])},{int(row[1])},{row[2]:.6g},{row[3]:.6g},{row[4]:.6g},{row[5]:.6g}\n"
-            )
+            values = ",".join(f"{v:.6g}" for v in row[2:])
+            buf.write(f"{prefix}{int(row[0])},{int(row[1])},{values}\n")
     _atomic_write_text(path, buf.getvalue())
     return path
 
@@ -598,7 +596,7 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
       ``{"mean", "ci95", "n"}`` (see the module docstring), per-episode summaries, and the
       full configuration (arguments, seeds, versions, learner and task parameters);
     - ``curves.csv``: the mean-average-reward curves, tidy (:func:`write_curves_csv`);
-    - ``episodes.csv``: one row per scene × learner × run × episode;
+    - ``episodes.csv``: one row per scene x learner x run x episode;
     - ``table.md``: the paper's Table 1 with CIs;
     - ``fig_mean_average_reward_<scene>.png``, ``fig_episodes_<scene>_<learner>.png``,
       ``fig_episode_summary_<scene>.png``, ``fig_trajectory_<scene>.png``.
@@ -797,7 +795,7 @@ def parse_value(text: str) -> Any:
     except json.JSONDecodeError:
         return text
     if isinstance(value, dict | list):
-        raise ValueError(f"parameter values must be scalars, got {text!r}")  # noqa: TRY004
+        raise ValueError(f"parameter values must be scalars, got {text!r}")
     return value
 
 
@@ -845,11 +843,11 @@ class SweepResult:
 
 
 def sweep(args: Any, *, stream: Any = None) -> SweepResult:
-    """Run ``args.learner`` over the parameter grid × scenes (``ibsr.cli.SweepArgs``).
+    """Run ``args.learner`` over the parameter grid x scenes (``ibsr.cli.SweepArgs``).
 
-    Writes ``sweep.csv`` (one row per scene × combination: the parameters, then every
+    Writes ``sweep.csv`` (one row per scene x combination: the parameters, then every
     metric's mean and 95 % CI bounds), ``sweep.json`` (the same with the configuration),
-    ``sweep_episodes.csv`` (one row per combination × run × episode) and, per swept
+    ``sweep_episodes.csv`` (one row per combination x run x episode) and, per swept
     parameter, ``sensitivity_<param>.png``.
     """
     from ibsr import plots

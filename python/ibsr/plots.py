@@ -1,6 +1,6 @@
 """Figures of an experiment (matplotlib, Agg backend, PNG files).
 
-The figures mirror the paper's Figs. 5–14: the mean-average reward of every learner in a
+The figures mirror the paper's Figs. 5-14: the mean-average reward of every learner in a
 scene with 95 % bootstrap bands (``plot_mean_average_reward``), each learner's per-episode
 curves (``plot_episode_curves``), the final average reward and success rate per episode
 (``plot_episode_summary``, which makes a learner that gets *worse* from one episode to the

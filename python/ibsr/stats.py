@@ -31,7 +31,7 @@ __all__ = [
 #: Bootstrap resamples used when the caller does not say otherwise.
 DEFAULT_RESAMPLES = 4000
 
-# Curves are resampled in column blocks so that the (resamples × columns) matrix of resampled
+# Curves are resampled in column blocks so that the (resamples x columns) matrix of resampled
 # means never needs more than about this many float64 values at once (~64 MiB).
 _CURVE_BLOCK_VALUES = 8_000_000
 
