@@ -7,6 +7,7 @@ with 16 sonar cones, and Gymnasium environments over it. The algorithms run in R
 
 from ibsr._core import (
     ActionOutOfRangeError,
+    Agent,
     ConfigError,
     EnvError,
     IbsrError,
@@ -14,11 +15,13 @@ from ibsr._core import (
     InvalidParameterError,
     PersistError,
     QLearning,
+    Scene,
     SceneError,
     ShapeMismatchError,
     StateOutOfRangeError,
     StateSpace,
     StateSpaceSizeError,
+    Task,
     TrueOnlineSarsa,
     __version__,
     boltzmann,
@@ -26,6 +29,7 @@ from ibsr._core import (
 
 __all__ = [
     "ActionOutOfRangeError",
+    "Agent",
     "ConfigError",
     "EnvError",
     "IbsrError",
@@ -33,11 +37,13 @@ __all__ = [
     "InvalidParameterError",
     "PersistError",
     "QLearning",
+    "Scene",
     "SceneError",
     "ShapeMismatchError",
     "StateOutOfRangeError",
     "StateSpace",
     "StateSpaceSizeError",
+    "Task",
     "TrueOnlineSarsa",
     "__version__",
     "boltzmann",

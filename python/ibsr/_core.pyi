@@ -1,7 +1,8 @@
 """Typed stubs of the compiled module ``ibsr._core`` (kept exact: ``make stubtest``)."""
 
+import os
 from collections.abc import Sequence
-from typing import ClassVar, Literal, TypeAlias, final
+from typing import Any, ClassVar, Literal, TypeAlias, final
 
 import numpy as np
 import numpy.typing as npt
@@ -11,6 +12,7 @@ _FloatArray: TypeAlias = npt.NDArray[np.float64]
 
 __all__ = [
     "ActionOutOfRangeError",
+    "Agent",
     "ConfigError",
     "EnvError",
     "IbsrError",
@@ -18,11 +20,13 @@ __all__ = [
     "InvalidParameterError",
     "PersistError",
     "QLearning",
+    "Scene",
     "SceneError",
     "ShapeMismatchError",
     "StateOutOfRangeError",
     "StateSpace",
     "StateSpaceSizeError",
+    "Task",
     "TrueOnlineSarsa",
     "__version__",
     "boltzmann",
@@ -147,3 +151,137 @@ class TrueOnlineSarsa:
 
 def boltzmann(z: _ArrayLike, temperature: float) -> _FloatArray:
     """Boltzmann (softmax) probabilities of scores ``z`` at ``temperature`` (0: greedy)."""
+
+_AgentName: TypeAlias = Literal["q-sr", "tosl-qbiassr", "tosl-ibsr"] | str
+_RunDict: TypeAlias = dict[str, Any]
+
+@final
+class Agent:
+    """A tabular learner plus its action selector, built by preset name with overrides."""
+
+    def __new__(
+        cls,
+        name_or_config: _AgentName | dict[str, Any],
+        space_or_env: StateSpace | Task | Any,
+        *,
+        n_actions: int | None = None,
+        seed: int = 0,
+        **overrides: Any,
+    ) -> Agent: ...
+    @staticmethod
+    def presets() -> list[str]: ...
+    @staticmethod
+    def preset_config(name: str) -> dict[str, Any]: ...
+    def begin_episode(self) -> None: ...
+    def end_trajectory(self) -> None: ...
+    def act(self, state: int, heuristic: _ArrayLike | None = None) -> int: ...
+    def learn(
+        self,
+        state: int,
+        action: int,
+        reward: float,
+        next_state: int,
+        next_action: int,
+        terminal: bool,
+    ) -> None: ...
+    def train(
+        self,
+        env: Task | Any,
+        *,
+        episodes: int = 6,
+        steps: int = 3600,
+        seed: int = 0,
+        goal_mode: Literal["latch", "restart", "continue"] = "latch",
+        latch_steps: int = 5,
+        record_trajectory: bool = False,
+        measure_time: bool = True,
+    ) -> _RunDict: ...
+    def evaluate(
+        self,
+        env: Task | Any,
+        *,
+        episodes: int = 1,
+        steps: int = 3600,
+        seed: int = 0,
+        policy: Literal["agent", "greedy"] = "agent",
+    ) -> dict[str, Any]: ...
+    @property
+    def q(self) -> _FloatArray: ...
+    def bias(self, state: int) -> _FloatArray: ...
+    @property
+    def temperature(self) -> float: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def state_space(self) -> StateSpace: ...
+    @property
+    def n_actions(self) -> int: ...
+    def save(self, path: str | os.PathLike[str]) -> None: ...
+    @staticmethod
+    def load(path: str | os.PathLike[str]) -> Agent: ...
+    def to_bytes(self) -> bytes: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> Agent: ...
+
+@final
+class Scene:
+    """Area, walls and obstacles, start pose and goal (metres, origin bottom-left)."""
+
+    @staticmethod
+    def builtin(name: str) -> Scene: ...
+    @staticmethod
+    def builtin_names() -> list[str]: ...
+    @staticmethod
+    def load(path: str | os.PathLike[str]) -> Scene: ...
+    @staticmethod
+    def from_toml(text: str, origin: str = "<string>") -> Scene: ...
+    @staticmethod
+    def resolve(name_or_path: str) -> Scene: ...
+    def to_toml(self) -> str: ...
+    def save(self, path: str | os.PathLike[str]) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def width(self) -> float: ...
+    @property
+    def height(self) -> float: ...
+    @property
+    def cell_size(self) -> float: ...
+    @property
+    def enclosed(self) -> bool: ...
+    @property
+    def start(self) -> tuple[float, float, float]: ...
+    @property
+    def goal(self) -> tuple[float, float, float]: ...
+    @property
+    def obstacles(self) -> list[dict[str, Any]]: ...
+    @property
+    def colliders(self) -> list[dict[str, Any]]: ...
+    @property
+    def grid_shape(self) -> tuple[int, int]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Task:
+    """A navigation task: reset/step from Python, or trained on in Rust."""
+
+    @staticmethod
+    def gridworld(text: str, *, cell_size: float = 0.5, reward: float = 10.0) -> Task: ...
+    @property
+    def kind(self) -> Literal["gridworld", "grid", "wheels"]: ...
+    @property
+    def state_space(self) -> StateSpace: ...
+    @property
+    def n_states(self) -> int: ...
+    @property
+    def n_actions(self) -> int: ...
+    def reset(self, seed: int) -> int: ...
+    def step(self, action: int) -> tuple[int, float, bool, bool, bool]: ...
+    def heuristic(self) -> _FloatArray: ...
+    @property
+    def position(self) -> tuple[float, float]: ...

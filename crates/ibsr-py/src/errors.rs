@@ -180,6 +180,27 @@ pub fn core_err(e: ibsr_core::Error) -> PyErr {
     new_err(kind_of_core(&e), e.to_string())
 }
 
+/// The exception class that stands for a sim error.
+pub fn kind_of_sim(e: &ibsr_sim::SimError) -> Kind {
+    use ibsr_sim::SimError as E;
+    match e {
+        E::Io { .. }
+        | E::Syntax { .. }
+        | E::InvalidField { .. }
+        | E::UnknownScene { .. }
+        | E::Map { .. } => Kind::Scene,
+        E::InvalidParameter { .. } => Kind::InvalidParameter,
+        E::Config { .. } => Kind::Config,
+        E::Core(core) => kind_of_core(core),
+        _ => Kind::Ibsr,
+    }
+}
+
+/// Converts a sim error into its Python exception.
+pub fn sim_err(e: ibsr_sim::SimError) -> PyErr {
+    new_err(kind_of_sim(&e), e.to_string())
+}
+
 /// `?`-friendly conversion of core results.
 pub trait IntoPyResult<T> {
     /// Maps the error into its Python exception.
@@ -189,5 +210,11 @@ pub trait IntoPyResult<T> {
 impl<T> IntoPyResult<T> for ibsr_core::Result<T> {
     fn py(self) -> PyResult<T> {
         self.map_err(core_err)
+    }
+}
+
+impl<T> IntoPyResult<T> for Result<T, ibsr_sim::SimError> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(sim_err)
     }
 }

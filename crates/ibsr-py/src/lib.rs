@@ -7,11 +7,16 @@
 
 use pyo3::prelude::*;
 
+mod agent;
 mod convert;
 mod errors;
+mod evaluate;
 mod learners;
+mod record;
+mod scene;
 mod select;
 mod space;
+mod task;
 
 /// The native core of the `ibsr` Python package.
 #[pymodule]
@@ -22,5 +27,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learners::PyQLearning>()?;
     m.add_class::<learners::PyTrueOnlineSarsa>()?;
     m.add_function(wrap_pyfunction!(select::boltzmann, m)?)?;
+    m.add_class::<agent::PyAgent>()?;
+    m.add_class::<scene::PyScene>()?;
+    m.add_class::<task::PyTask>()?;
     Ok(())
 }

@@ -1,0 +1,465 @@
+//! `ibsr.Agent`: a learner plus its action selector, built by name with overridable
+//! parameters; acts and learns step by step from Python, or trains whole runs in Rust.
+
+use ibsr_core::agent::{Agent, AgentConfig};
+use ibsr_core::train::{GoalMode, TrainConfig, train};
+use ibsr_core::{Env, StateSpace};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyString};
+
+use crate::convert::{action_index, f64_vector, state_index, table_to_numpy};
+use crate::errors::{IntoPyResult, Kind, new_err};
+use crate::evaluate::{Episode, Policy, evaluate};
+use crate::record::record_to_dict;
+use crate::space::PyStateSpace;
+use crate::task::PyTask;
+
+/// Python spellings of configuration keys that cannot be used as keyword arguments.
+const ALIASES: [(&str, &str); 1] = [("lam", "lambda")];
+
+/// The JSON text of a dict of overrides (through Python's `json`, so any JSON-able value
+/// works), with the aliases of [`ALIASES`] renamed.
+fn overrides_json(py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<String> {
+    let renamed = PyDict::new(py);
+    for (k, v) in overrides.iter() {
+        let key: String = k.extract()?;
+        let key = ALIASES
+            .iter()
+            .find(|(alias, _)| *alias == key)
+            .map_or(key.clone(), |(_, real)| real.to_string());
+        // JSON has no NaN or infinity: name the parameter here rather than fail in the parser.
+        if let Ok(x) = v.extract::<f64>()
+            && !x.is_finite()
+            && !v.is_instance_of::<pyo3::types::PyBool>()
+        {
+            return Err(new_err(
+                Kind::InvalidParameter,
+                format!("invalid parameter `{key}` = {x}: must be finite"),
+            ));
+        }
+        renamed.set_item(key, v)?;
+    }
+    let text = py
+        .import("json")?
+        .call_method1("dumps", (renamed,))
+        .map_err(|e| {
+            new_err(
+                Kind::Config,
+                format!("overrides are not JSON-serialisable: {e}"),
+            )
+        })?;
+    text.extract()
+}
+
+/// The agent configuration from a preset name or a complete config dict, then overrides.
+pub fn build_config(
+    py: Python<'_>,
+    name_or_config: &Bound<'_, PyAny>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<AgentConfig> {
+    let base = if let Ok(name) = name_or_config.cast::<PyString>() {
+        AgentConfig::by_name(name.to_str()?).py()?
+    } else if let Ok(dict) = name_or_config.cast::<PyDict>() {
+        AgentConfig::from_json(&overrides_json(py, dict)?).py()?
+    } else {
+        return Err(pyo3::exceptions::PyTypeError::new_err(
+            "`name_or_config` must be an agent name (str) or a complete config (dict)",
+        ));
+    };
+    match overrides {
+        Some(o) if !o.is_empty() => base.with_overrides_json(&overrides_json(py, o)?).py(),
+        _ => Ok(base),
+    }
+}
+
+/// The state space and action count of a StateSpace, a Task, or a (wrapped) ibsr env.
+fn space_of(
+    space_or_env: &Bound<'_, PyAny>,
+    n_actions: Option<usize>,
+) -> PyResult<(StateSpace, usize)> {
+    if let Ok(space) = space_or_env.cast::<PyStateSpace>() {
+        return Ok((space.get().inner.clone(), n_actions.unwrap_or(9)));
+    }
+    let task = PyTask::unwrap_env(space_or_env)?;
+    let task = task.borrow();
+    let inner = task.inner();
+    Ok((
+        inner.state_space().clone(),
+        n_actions.unwrap_or(inner.n_actions()),
+    ))
+}
+
+/// The goal mode from its Python name.
+pub fn goal_mode(name: &str, latch_steps: usize) -> PyResult<GoalMode> {
+    match name {
+        "latch" => Ok(GoalMode::Latch { steps: latch_steps }),
+        "restart" => Ok(GoalMode::Restart),
+        "continue" => Ok(GoalMode::Continue),
+        other => Err(new_err(
+            Kind::InvalidParameter,
+            format!(
+                "invalid parameter `goal_mode` = {other:?}: must be \"latch\", \"restart\" or \
+                 \"continue\""
+            ),
+        )),
+    }
+}
+
+/// A learning agent: a tabular learner, an action selector and its own seeded RNG.
+///
+/// ``Agent(name_or_config, space_or_env, *, n_actions=None, seed=0, **overrides)`` builds the
+/// preset ``"q-sr"``, ``"tosl-qbiassr"`` or ``"tosl-ibsr"`` (or a complete config dict, as
+/// returned by ``.config``) with any field overridden by keyword (``lam`` is accepted for
+/// ``lambda``); every value is validated in Rust (ConfigError for unknown names or fields,
+/// InvalidParameterError for bad values). ``space_or_env`` is a StateSpace (then
+/// ``n_actions`` defaults to 9) or an ibsr environment (Gymnasium wrappers are unwrapped).
+///
+/// Step by step: ``begin_episode()`` at each episode start, ``a = act(s, heuristic)``, step the
+/// environment, ``a2 = act(s2, heuristic2)``, ``learn(s, a, r, s2, a2, terminal)``. Or
+/// ``train(env, ...)`` runs a whole run in Rust with the GIL released.
+#[pyclass(module = "ibsr._core", name = "Agent")]
+pub struct PyAgent {
+    pub inner: Agent,
+}
+
+#[pymethods]
+impl PyAgent {
+    #[new]
+    #[pyo3(signature = (name_or_config, space_or_env, *, n_actions = None, seed = 0, **overrides))]
+    fn new(
+        py: Python<'_>,
+        name_or_config: &Bound<'_, PyAny>,
+        space_or_env: &Bound<'_, PyAny>,
+        n_actions: Option<i64>,
+        seed: u64,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let config = build_config(py, name_or_config, overrides)?;
+        let n_actions = n_actions
+            .map(|n| crate::convert::count("n_actions", n))
+            .transpose()?;
+        let (space, n_actions) = space_of(space_or_env, n_actions)?;
+        Ok(Self {
+            inner: Agent::new(&config, &space, n_actions, seed).py()?,
+        })
+    }
+
+    /// The preset names ``Agent`` accepts.
+    #[staticmethod]
+    fn presets() -> Vec<&'static str> {
+        AgentConfig::NAMES.to_vec()
+    }
+
+    /// The complete configuration of a preset, as a dict (what ``.config`` would return).
+    #[staticmethod]
+    fn preset_config<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let config = AgentConfig::by_name(name).py()?;
+        py.import("json")?
+            .call_method1("loads", (config.to_json(),))
+    }
+
+    /// Starts an episode: traces, temperature and the LRLE window reset; Q carries over.
+    fn begin_episode(&mut self) {
+        self.inner.begin_episode();
+    }
+
+    /// Cuts the eligibility traces without resetting the temperature (a restart inside an
+    /// episode).
+    fn end_trajectory(&mut self) {
+        self.inner.end_trajectory();
+    }
+
+    /// Chooses an action in ``state``. ``heuristic`` holds I(s'_a) for every action (the
+    /// env's ``info["heuristic"]``): required by the informed selector (tosl-ibsr), ignored
+    /// otherwise.
+    #[pyo3(signature = (state, heuristic = None))]
+    fn act(&mut self, state: i64, heuristic: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+        let s = state_index(state, self.inner.state_space().n_states())?;
+        let h = match heuristic {
+            Some(h) => f64_vector("heuristic", h)?,
+            None => Vec::new(),
+        };
+        if self.inner.uses_heuristic() && h.len() != self.inner.n_actions() {
+            return Err(new_err(
+                Kind::ShapeMismatch,
+                format!(
+                    "shape mismatch for `heuristic`: expected {} values (one per action), got {}",
+                    self.inner.n_actions(),
+                    h.len()
+                ),
+            ));
+        }
+        self.inner.act(s, &h).py()
+    }
+
+    /// Learns from the transition (state, action, reward, next_state, next_action);
+    /// ``terminal`` means next_state ends the episode. ``next_action`` is the action ``act``
+    /// chose in next_state (ignored by Q-learning).
+    #[pyo3(signature = (state, action, reward, next_state, next_action, terminal))]
+    fn learn(
+        &mut self,
+        state: i64,
+        action: i64,
+        reward: f64,
+        next_state: i64,
+        next_action: i64,
+        terminal: bool,
+    ) -> PyResult<()> {
+        let (n_s, n_a) = (self.inner.state_space().n_states(), self.inner.n_actions());
+        let s = state_index(state, n_s)?;
+        let a = action_index(action, n_a)?;
+        let s2 = state_index(next_state, n_s).map_err(|_| {
+            new_err(
+                Kind::StateOutOfRange,
+                format!("next_state {next_state} out of range: there are {n_s} states"),
+            )
+        })?;
+        let a2 = action_index(next_action, n_a).map_err(|_| {
+            new_err(
+                Kind::ActionOutOfRange,
+                format!("next_action {next_action} out of range: there are {n_a} actions"),
+            )
+        })?;
+        self.inner.learn(s, a, reward, s2, a2, terminal).py()
+    }
+
+    /// Trains on ``env`` (an ibsr env or Task) for a whole run, in Rust with the GIL released:
+    /// ``episodes`` episodes of ``steps`` steps; Q carries over, traces/temperature/pose reset
+    /// per episode. ``goal_mode``: ``"latch"`` (after more than ``latch_steps`` steps at the
+    /// goal the rest of the episode is logged at the goal reward, without learning),
+    /// ``"restart"`` or ``"continue"``. Returns the run's dict of NumPy arrays (see
+    /// ``run_experiment``). The same seeds give bit-identical results.
+    #[pyo3(signature = (
+        env, *, episodes = 6, steps = 3600, seed = 0, goal_mode = "latch", latch_steps = 5,
+        record_trajectory = false, measure_time = true
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn train<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: &Bound<'py, PyAny>,
+        episodes: i64,
+        steps: i64,
+        seed: u64,
+        goal_mode: &str,
+        latch_steps: i64,
+        record_trajectory: bool,
+        measure_time: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let config = train_config(
+            episodes,
+            steps,
+            goal_mode,
+            latch_steps,
+            record_trajectory,
+            measure_time,
+        )?;
+        let task = PyTask::unwrap_env(env)?;
+        let mut task = task.borrow_mut();
+        check_task_fits(&self.inner, task.inner())?;
+        let task = task.inner_mut();
+        let agent = &mut self.inner;
+        let record = py.detach(|| train(task, agent, &config, seed)).py()?;
+        record_to_dict(py, &record)
+    }
+
+    /// Runs ``episodes`` evaluation episodes on ``env`` without learning (the agent itself
+    /// is not changed: a copy acts). ``policy="agent"`` follows the agent's own selection
+    /// rule; ``"greedy"`` takes the best action of the learned Q table. An episode ends at
+    /// the goal or after ``steps`` steps. Returns a dict of per-episode NumPy arrays
+    /// ``total_reward``, ``reached_goal``, ``steps``, ``collisions``, ``path_length`` and
+    /// ``trajectories`` (a list of (steps + 1, 2) position arrays).
+    #[pyo3(signature = (env, *, episodes = 1, steps = 3600, seed = 0, policy = "agent"))]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        env: &Bound<'py, PyAny>,
+        episodes: i64,
+        steps: i64,
+        seed: u64,
+        policy: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let policy = match policy {
+            "agent" => Policy::Agent,
+            "greedy" => Policy::Greedy,
+            other => {
+                return Err(new_err(
+                    Kind::InvalidParameter,
+                    format!(
+                        "invalid parameter `policy` = {other:?}: must be \"agent\" or \"greedy\""
+                    ),
+                ));
+            }
+        };
+        let episodes = crate::convert::count("episodes", episodes)?;
+        let steps = crate::convert::count("steps", steps)?;
+        let task = PyTask::unwrap_env(env)?;
+        let mut task = task.borrow_mut();
+        check_task_fits(&self.inner, task.inner())?;
+        let task = task.inner_mut();
+        let agent = &self.inner;
+        let result = py
+            .detach(|| evaluate(task, agent, episodes, steps, seed, policy))
+            .py()?;
+        let d = PyDict::new(py);
+        let floats = |f: fn(&Episode) -> f64| PyArray1::from_iter(py, result.iter().map(f));
+        let ints = |f: fn(&Episode) -> i64| PyArray1::from_iter(py, result.iter().map(f));
+        d.set_item("total_reward", floats(|e| e.total_reward))?;
+        d.set_item(
+            "reached_goal",
+            PyArray1::from_iter(py, result.iter().map(|e| e.reached_goal)),
+        )?;
+        d.set_item("steps", ints(|e| e.steps as i64))?;
+        d.set_item("collisions", ints(|e| e.collisions as i64))?;
+        d.set_item("path_length", floats(|e| e.path_length))?;
+        let trajectories = result
+            .iter()
+            .map(|e| {
+                let flat: Vec<f64> = e.positions.iter().flatten().copied().collect();
+                table_to_numpy(py, &flat, e.positions.len(), 2)
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("trajectories", trajectories)?;
+        Ok(d)
+    }
+
+    /// The Q table as a new float64 array of shape (n_states, n_actions).
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        table_to_numpy(
+            py,
+            self.inner.q(),
+            self.inner.state_space().n_states(),
+            self.inner.n_actions(),
+        )
+    }
+
+    /// The QBIASSR bias vector of ``state`` under the current Q table.
+    fn bias<'py>(&self, py: Python<'py>, state: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let space = self.inner.state_space();
+        let s = state_index(state, space.n_states())?;
+        let mut out = vec![0.0; self.inner.n_actions()];
+        ibsr_core::select::q_bias::q_bias(
+            space,
+            self.inner.q(),
+            self.inner.n_actions(),
+            s,
+            &mut out,
+        )
+        .py()?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// The temperature the next selection starts from.
+    #[getter]
+    fn temperature(&self) -> f64 {
+        self.inner.temperature()
+    }
+
+    /// The complete configuration as a dict (pass it back to ``Agent`` to rebuild the agent).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?
+            .call_method1("loads", (self.inner.config().to_json(),))
+    }
+
+    /// The configuration's name (the preset's, unless overridden).
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.config().name.clone()
+    }
+
+    /// The state space.
+    #[getter]
+    fn state_space(&self) -> PyStateSpace {
+        PyStateSpace {
+            inner: self.inner.state_space().clone(),
+        }
+    }
+
+    /// Number of actions.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.inner.n_actions()
+    }
+
+    /// Writes the agent (config, Q table, RNG and episode state) to ``path`` atomically.
+    /// Raises PersistError if the file cannot be written.
+    fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+        let agent = &self.inner;
+        py.detach(|| agent.save(&path)).py()
+    }
+
+    /// Reads an agent written by ``save``; continues exactly where the saved one stopped.
+    /// Raises PersistError for a missing, truncated, corrupt or mismatched file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
+        let inner = py.detach(|| Agent::load(&path)).py()?;
+        Ok(Self { inner })
+    }
+
+    /// The agent in the binary format of ``save``.
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.to_bytes())
+    }
+
+    /// An agent from the bytes of ``to_bytes``.
+    #[staticmethod]
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        Ok(Self {
+            inner: Agent::from_bytes(data).py()?,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Agent({:?}, states={}, actions={})",
+            self.inner.config().name,
+            self.inner.state_space().n_states(),
+            self.inner.n_actions()
+        )
+    }
+}
+
+/// ShapeMismatchError unless the task has the agent's state space and action count.
+fn check_task_fits(agent: &Agent, task: &crate::task::AnyTask) -> PyResult<()> {
+    if task.state_space() != agent.state_space() || task.n_actions() != agent.n_actions() {
+        return Err(new_err(
+            Kind::ShapeMismatch,
+            format!(
+                "shape mismatch for `env`: the agent has state space {:?} and {} actions, the \
+                 environment state space {:?} and {} actions",
+                agent.state_space().sizes(),
+                agent.n_actions(),
+                task.state_space().sizes(),
+                task.n_actions()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A validated `TrainConfig` from the Python keyword arguments.
+pub fn train_config(
+    episodes: i64,
+    steps: i64,
+    goal_mode_name: &str,
+    latch_steps: i64,
+    record_trajectory: bool,
+    measure_time: bool,
+) -> PyResult<TrainConfig> {
+    let config = TrainConfig {
+        episodes: crate::convert::count("episodes", episodes)?,
+        steps_per_episode: crate::convert::count("steps", steps)?,
+        goal_mode: goal_mode(
+            goal_mode_name,
+            crate::convert::count("latch_steps", latch_steps)?,
+        )?,
+        record_trajectory,
+        measure_time,
+        ..TrainConfig::paper()
+    };
+    config.validate().py()?;
+    Ok(config)
+}
