@@ -25,6 +25,7 @@ from ibsr._core import (
     TrueOnlineSarsa,
     __version__,
     boltzmann,
+    run_experiment,
 )
 
 __all__ = [
@@ -47,4 +48,5 @@ __all__ = [
     "TrueOnlineSarsa",
     "__version__",
     "boltzmann",
+    "run_experiment",
 ]

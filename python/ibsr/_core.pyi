@@ -1,7 +1,7 @@
 """Typed stubs of the compiled module ``ibsr._core`` (kept exact: ``make stubtest``)."""
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, Literal, TypeAlias, final
 
 import numpy as np
@@ -30,6 +30,7 @@ __all__ = [
     "TrueOnlineSarsa",
     "__version__",
     "boltzmann",
+    "run_experiment",
 ]
 
 __version__: str
@@ -270,6 +271,14 @@ class Scene:
 class Task:
     """A navigation task: reset/step from Python, or trained on in Rust."""
 
+    def __new__(
+        cls,
+        scene: Scene | str | os.PathLike[str] | None = None,
+        task: str = "gridworld",
+        params: dict[str, Any] | None = None,
+    ) -> Task: ...
+    @staticmethod
+    def kinds() -> list[str]: ...
     @staticmethod
     def gridworld(text: str, *, cell_size: float = 0.5, reward: float = 10.0) -> Task: ...
     @property
@@ -285,3 +294,29 @@ class Task:
     def heuristic(self) -> _FloatArray: ...
     @property
     def position(self) -> tuple[float, float]: ...
+
+def run_experiment(
+    scene: Scene | str | os.PathLike[str],
+    task: str,
+    agent: str,
+    agent_params: dict[str, Any] | None = None,
+    *,
+    n_runs: int,
+    seed: int,
+    episodes: int = 6,
+    steps: int = 3600,
+    goal_mode: Literal["latch", "restart", "continue"] = "latch",
+    task_params: dict[str, Any] | None = None,
+    threads: int | None = None,
+    record_trajectory: bool = True,
+    progress: Callable[[int], object] | None = None,
+) -> list[_RunDict]:
+    """Independent seeded runs in parallel in Rust (GIL released); one dict per run.
+
+    Keys of each dict: ``rewards``, ``average_reward`` (episodes, steps) float64;
+    ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64 (-1: never);
+    ``collisions``, ``traps``, ``goal_steps``, ``learning_steps`` (episodes,) int64;
+    ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
+    ``trajectory`` (episodes, steps + 1, 2) float64 when recorded; ``cpu_learner_s``,
+    ``cpu_env_s``, ``cpu_total_s`` float; ``steps`` int; ``seed`` int; ``agent`` str.
+    """

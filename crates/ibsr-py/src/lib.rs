@@ -11,6 +11,7 @@ mod agent;
 mod convert;
 mod errors;
 mod evaluate;
+mod experiment;
 mod learners;
 mod record;
 mod scene;
@@ -30,5 +31,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::PyAgent>()?;
     m.add_class::<scene::PyScene>()?;
     m.add_class::<task::PyTask>()?;
+    m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
     Ok(())
 }

@@ -178,3 +178,19 @@ pub fn resolve_scene(name_or_path: &str) -> PyResult<Scene> {
         Scene::builtin(name_or_path).py()
     }
 }
+
+/// A scene from a Python value: a Scene, a built-in name, or a path (str or os.PathLike).
+pub fn scene_from_py(value: &Bound<'_, PyAny>) -> PyResult<Scene> {
+    if let Ok(scene) = value.cast::<PyScene>() {
+        return Ok(scene.get().inner.clone());
+    }
+    if let Ok(text) = value.extract::<String>() {
+        return resolve_scene(&text);
+    }
+    let path: PathBuf = value.extract().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(
+            "`scene` must be a Scene, a built-in scene name or a path to a TOML file",
+        )
+    })?;
+    Scene::load(&path).py()
+}

@@ -3,11 +3,13 @@
 
 use ibsr_core::gridworld::GridWorld;
 use ibsr_core::{Env, StateSpace, Transition};
+use ibsr_sim::{CellGrid, Scene};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use crate::convert::{action_index, vector_to_numpy};
-use crate::errors::IntoPyResult;
+use crate::errors::{IntoPyResult, Kind, new_err};
+use crate::scene::scene_from_py;
 use crate::space::PyStateSpace;
 
 /// Every task ibsr can train on, so one Python class and one `run_many` cover them all.
@@ -64,6 +66,79 @@ impl Env for AnyTask {
     }
 }
 
+/// The kinds of task [`TaskSpec`] builds.
+pub const TASK_KINDS: [&str; 1] = ["gridworld"];
+
+/// What builds a task: its kind, its scene, and its configuration overrides (JSON).
+///
+/// `run_experiment` builds one fresh task per run from the same spec, on worker threads.
+#[derive(Debug, Clone)]
+pub struct TaskSpec {
+    kind: String,
+    scene: Scene,
+    params: Option<String>,
+}
+
+impl TaskSpec {
+    /// A spec, checked by building its task once (so errors surface with their own type).
+    pub fn new(kind: &str, scene: Scene, params: Option<String>) -> PyResult<(Self, AnyTask)> {
+        let spec = TaskSpec {
+            kind: kind.to_string(),
+            scene,
+            params,
+        };
+        let task = spec.build_py()?;
+        Ok((spec, task))
+    }
+
+    /// Builds the task, errors as Python exceptions.
+    pub fn build_py(&self) -> PyResult<AnyTask> {
+        match self.kind.as_str() {
+            "gridworld" => {
+                if let Some(params) = &self.params {
+                    return Err(new_err(
+                        Kind::Config,
+                        format!(
+                            "the gridworld task takes no parameters (got {params}); its cells, \
+                             start and goal come from the scene"
+                        ),
+                    ));
+                }
+                gridworld_of_scene(&self.scene).py().map(AnyTask::World)
+            }
+            other => Err(new_err(
+                Kind::Config,
+                format!("unknown task `{other}`: expected one of {TASK_KINDS:?}"),
+            )),
+        }
+    }
+
+    /// Builds the task, errors as core errors (for `run_many`'s worker threads).
+    pub fn build(&self) -> ibsr_core::Result<AnyTask> {
+        match self.kind.as_str() {
+            "gridworld" => gridworld_of_scene(&self.scene).map(AnyTask::World),
+            other => Err(ibsr_core::Error::InvalidConfig(format!(
+                "unknown task `{other}`"
+            ))),
+        }
+    }
+}
+
+/// Core's grid world over a scene's cells: a cell is a wall when an obstacle overlaps it; the
+/// start and goal are the cells holding the scene's start and goal points. No physics, no
+/// sonars: the reward is +R on the goal cell and −R for bumping into a wall or the edge.
+pub fn gridworld_of_scene(scene: &Scene) -> ibsr_core::Result<GridWorld> {
+    let cells = CellGrid::new(scene);
+    let (nx, ny) = cells.shape();
+    let walls: Vec<[usize; 2]> = (0..ny)
+        .flat_map(|j| (0..nx).map(move |i| [i, j]))
+        .filter(|&[i, j]| cells.is_blocked(i as i64, j as i64))
+        .collect();
+    let (sx, sy) = cells.cell_of([scene.start.x, scene.start.y]);
+    let (gx, gy) = cells.cell_of(scene.goal_position());
+    GridWorld::new(nx, ny, &walls, [sx, sy], [gx, gy])?.with_cell_size(scene.cell_size)
+}
+
 /// A navigation task the learners can run on, stepped from Python or trained on in Rust.
 ///
 /// ``Task.gridworld(text)`` builds core's grid world (no physics) from a text map: one line
@@ -110,6 +185,33 @@ impl PyTask {
 
 #[pymethods]
 impl PyTask {
+    /// The task of kind ``task`` on ``scene`` (a Scene, a built-in name or a TOML path),
+    /// with configuration overrides ``params`` (a dict; unknown keys are ConfigError).
+    ///
+    /// Kinds: ``"gridworld"`` is the scene's cells without physics (core's grid world).
+    #[new]
+    #[pyo3(signature = (scene = None, task = "gridworld", params = None))]
+    fn new(
+        py: Python<'_>,
+        scene: Option<&Bound<'_, PyAny>>,
+        task: &str,
+        params: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<Self> {
+        let scene = match scene {
+            Some(s) => scene_from_py(s)?,
+            None => Scene::builtin("maze4x4").py()?,
+        };
+        let params = params_json(py, params)?;
+        let (_, inner) = TaskSpec::new(task, scene, params)?;
+        Ok(Self { inner })
+    }
+
+    /// The task kinds the constructor accepts.
+    #[staticmethod]
+    fn kinds() -> Vec<&'static str> {
+        TASK_KINDS.to_vec()
+    }
+
     /// Core's grid world from a text map (see the class docstring); cells of ``cell_size``
     /// metres, reward +``reward`` at the goal and -``reward`` for bumping into a wall.
     #[staticmethod]
@@ -192,5 +294,27 @@ impl PyTask {
             self.inner.state_space().n_states(),
             self.inner.n_actions()
         )
+    }
+}
+
+/// The JSON text of a dict of task overrides, or `None` for no dict / an empty one.
+pub fn params_json(
+    py: Python<'_>,
+    params: Option<&Bound<'_, pyo3::types::PyDict>>,
+) -> PyResult<Option<String>> {
+    match params {
+        Some(p) if !p.is_empty() => {
+            let text = py
+                .import("json")?
+                .call_method1("dumps", (p,))
+                .map_err(|e| {
+                    new_err(
+                        Kind::Config,
+                        format!("task parameters are not JSON-serialisable: {e}"),
+                    )
+                })?;
+            Ok(Some(text.extract()?))
+        }
+        _ => Ok(None),
     }
 }

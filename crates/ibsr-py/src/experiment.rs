@@ -1,0 +1,102 @@
+//! `ibsr._core.run_experiment`: many independent seeded runs of one (scene, task, agent), in
+//! parallel in Rust with the GIL released.
+
+use std::sync::Mutex;
+
+use ibsr_core::train::run_many_with_progress;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::agent::{build_config, train_config};
+use crate::convert::count;
+use crate::errors::IntoPyResult;
+use crate::record::record_to_dict;
+use crate::scene::scene_from_py;
+use crate::task::{TaskSpec, params_json};
+
+/// Runs ``n_runs`` independent runs of ``agent`` (a preset name, with ``agent_params``
+/// overrides) on ``task`` (see ``Task.kinds()``, with ``task_params`` overrides) in ``scene``
+/// (a built-in name, a TOML path or a Scene), on ``threads`` threads (None: every core), with
+/// the GIL released. Run i uses seeds derived from (``seed``, i) only, so the results are
+/// identical whatever ``threads`` is, and any run can be repeated alone.
+///
+/// Each run has ``episodes`` episodes of ``steps`` steps (``goal_mode`` ``"latch"``,
+/// ``"restart"`` or ``"continue"``). ``progress(finished)`` is called (holding the GIL
+/// briefly) each time a run finishes; an exception it raises is re-raised after the runs.
+///
+/// Returns one dict per run, in run order: ``rewards`` and ``average_reward`` (episodes,
+/// steps) float64 (the running mean of reward from step 0 of each episode);
+/// ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64, -1 for never;
+/// ``collisions``, ``traps``, ``goal_steps``, ``learning_steps`` (episodes,) int64;
+/// ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
+/// ``trajectory`` (episodes, steps + 1, 2) float64 if ``record_trajectory`` (positions in
+/// metres; a latched episode repeats its last position); ``cpu_learner_s``, ``cpu_env_s``,
+/// ``cpu_total_s`` (float seconds, totals of the run); ``steps`` (int, simulated steps);
+/// ``seed`` (int); ``agent`` (str).
+#[pyfunction]
+#[pyo3(signature = (
+    scene, task, agent, agent_params = None, *, n_runs, seed, episodes = 6, steps = 3600,
+    goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
+    progress = None
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn run_experiment<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    task: &str,
+    agent: &Bound<'py, PyAny>,
+    agent_params: Option<&Bound<'py, PyDict>>,
+    n_runs: i64,
+    seed: u64,
+    episodes: i64,
+    steps: i64,
+    goal_mode: &str,
+    task_params: Option<&Bound<'py, PyDict>>,
+    threads: Option<i64>,
+    record_trajectory: bool,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let n_runs = count("n_runs", n_runs)?;
+    let threads = threads
+        .map(|t| count("threads", t))
+        .transpose()?
+        .unwrap_or(0);
+    let agent_config = build_config(py, agent, agent_params)?;
+    let config = train_config(episodes, steps, goal_mode, 5, record_trajectory, true)?;
+    let scene = scene_from_py(scene)?;
+    let (spec, _) = TaskSpec::new(task, scene, params_json(py, task_params)?)?;
+
+    let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
+    let report = |finished: usize| {
+        if let Some(callback) = &progress {
+            Python::attach(|py| {
+                let mut error = callback_error.lock().unwrap_or_else(|p| p.into_inner());
+                if error.is_none()
+                    && let Err(e) = callback.call1(py, (finished,))
+                {
+                    *error = Some(e);
+                }
+            });
+        }
+    };
+    let records = py
+        .detach(|| {
+            run_many_with_progress(
+                n_runs,
+                seed,
+                threads,
+                |_run| spec.build(),
+                &agent_config,
+                &config,
+                &report,
+            )
+        })
+        .py()?;
+    if let Some(e) = callback_error
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+    {
+        return Err(e);
+    }
+    records.iter().map(|r| record_to_dict(py, r)).collect()
+}
