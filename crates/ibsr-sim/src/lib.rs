@@ -9,20 +9,28 @@
 
 pub mod cells;
 pub mod error;
+pub mod grid_task;
 mod io;
+mod nav;
 pub mod pose;
+pub mod reward;
 pub mod robot;
 pub mod scene;
 mod shapes;
 pub mod sonar;
+pub mod wheels_task;
 pub mod world;
 
 pub use cells::CellGrid;
 pub use error::{Result, SimError};
+pub use grid_task::{GRID_ACTION_NAMES, GridTask, GridTaskConfig};
+pub use nav::{front_groups, heading_sector};
 pub use pose::Pose;
+pub use reward::{RewardConfig, RewardKind};
 pub use robot::WheelSpeeds;
 pub use scene::{Goal, Obstacle, Scene, Start};
 pub use sonar::SonarNoise;
+pub use wheels_task::{WHEELS_ACTIONS, WheelsTask, WheelsTaskConfig};
 pub use world::{PhysicsConfig, World};
 
 /// rapier2d, re-exported so that users get the exact version ibsr-sim is built with

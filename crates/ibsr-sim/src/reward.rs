@@ -1,0 +1,99 @@
+//! Reward schemes (DESIGN.md §6).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SimError};
+use crate::sonar::count_within;
+
+/// Which reward a task pays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardKind {
+    /// The paper's Eq. 6: `+R` at the goal; `−0.2R` when exactly one sonar reads inside the
+    /// safe distance `d`; `−R` when more than one does; `0` otherwise.
+    #[default]
+    Paper,
+    /// The reference framework's shaped reward: `+R` at the goal; otherwise
+    /// `+min(5, round(1 + 4/g))` when the step brought the robot more than
+    /// `progress_threshold` closer to the goal (`g` = the remaining distance in metres), `−1`
+    /// when it moved more than that away, `−0.1` otherwise.
+    ///
+    /// **Pitfall** (DESIGN.md §6.1): with the goal latch and γ = 0.9, a loop that approaches
+    /// (up to +5) and retreats (−1) near the goal is worth more than the goal itself, so
+    /// learners may learn to circle in front of it instead of entering it.
+    Shaped,
+}
+
+/// Reward parameters. `Default` = the paper's values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// The scheme.
+    pub kind: RewardKind,
+    /// `R` (the paper's 10).
+    pub goal_reward: f64,
+    /// Safe distance `d` (m): a sonar reading strictly below it counts as too close.
+    pub safe_distance: f64,
+    /// Shaped reward only: the change of distance to the goal (m) that counts as progress.
+    pub progress_threshold: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            kind: RewardKind::Paper,
+            goal_reward: 10.0,
+            safe_distance: 0.2,
+            progress_threshold: 0.07,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<()> {
+        if !self.goal_reward.is_finite() {
+            return Err(SimError::invalid(
+                "reward.goal_reward",
+                self.goal_reward,
+                "must be finite",
+            ));
+        }
+        crate::error::check_non_negative("reward.safe_distance", self.safe_distance)?;
+        crate::error::check_non_negative("reward.progress_threshold", self.progress_threshold)?;
+        Ok(())
+    }
+
+    /// The reward of a step that ended with the given sonar `readings`, at `distance` from
+    /// the goal after being at `previous_distance`, `at_goal` telling whether it is inside
+    /// the goal radius.
+    pub fn reward(
+        &self,
+        at_goal: bool,
+        readings: &[f64],
+        previous_distance: f64,
+        distance: f64,
+    ) -> f64 {
+        let r = self.goal_reward;
+        if at_goal {
+            return r;
+        }
+        match self.kind {
+            RewardKind::Paper => match count_within(readings, self.safe_distance) {
+                0 => 0.0,
+                1 => -0.2 * r,
+                _ => -r,
+            },
+            RewardKind::Shaped => {
+                let progress = previous_distance - distance;
+                if progress > self.progress_threshold {
+                    (1.0 + 4.0 / distance.max(1e-9)).round().min(5.0)
+                } else if progress < -self.progress_threshold {
+                    -1.0
+                } else {
+                    -0.1
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,361 @@
+//! The grid and wheels tasks: states, actions, heuristic, rewards, configuration and
+//! determinism.
+
+use ibsr_core::{Env, Rng};
+use ibsr_sim::{
+    GridTask, GridTaskConfig, RewardConfig, RewardKind, Scene, SimError, SonarNoise,
+    WHEELS_ACTIONS, WheelsTask, WheelsTaskConfig,
+};
+
+fn maze() -> Scene {
+    Scene::builtin("maze4x4").unwrap()
+}
+
+/// Runs `steps` random actions (from a fixed action seed) after `reset(seed)` and returns
+/// every transition and pose, as raw bits.
+fn rollout(
+    env: &mut dyn Env,
+    pose: impl Fn(&dyn Env) -> [f64; 2],
+    seed: u64,
+    steps: usize,
+) -> Vec<u64> {
+    let mut out = vec![env.reset(seed).unwrap() as u64];
+    let mut actions = Rng::new(99);
+    for _ in 0..steps {
+        let t = env.step(actions.below(env.n_actions())).unwrap();
+        out.extend([
+            t.next_state as u64,
+            t.reward.to_bits(),
+            u64::from(t.collision),
+            u64::from(t.terminated),
+        ]);
+        let p = pose(env);
+        out.extend([p[0].to_bits(), p[1].to_bits()]);
+    }
+    out
+}
+
+#[test]
+fn same_seed_gives_bit_identical_trajectories_in_fresh_and_reused_tasks() {
+    let noisy = SonarNoise {
+        range_std: 0.02,
+        dropout: 0.05,
+    };
+    let grid_cfg = GridTaskConfig {
+        noise: noisy,
+        sonar_bounds: vec![0.3],
+        ..GridTaskConfig::default()
+    };
+    let wheels_cfg = WheelsTaskConfig {
+        noise: noisy,
+        ..WheelsTaskConfig::default()
+    };
+    let pos = |e: &dyn Env| e.position();
+    let mut g1 = GridTask::new(maze(), grid_cfg.clone()).unwrap();
+    let mut g2 = GridTask::new(maze(), grid_cfg).unwrap();
+    let a = rollout(&mut g1, pos, 5, 150);
+    assert_eq!(
+        a,
+        rollout(&mut g2, pos, 5, 150),
+        "two fresh grid tasks differ"
+    );
+    let _ = rollout(&mut g1, pos, 6, 70); // another episode in between
+    assert_eq!(
+        a,
+        rollout(&mut g1, pos, 5, 150),
+        "a reused grid task differs"
+    );
+    assert_ne!(
+        a,
+        rollout(&mut g1, pos, 6, 150),
+        "the seed changes nothing?"
+    );
+
+    let mut w1 = WheelsTask::new(maze(), wheels_cfg.clone()).unwrap();
+    let mut w2 = WheelsTask::new(maze(), wheels_cfg).unwrap();
+    let a = rollout(&mut w1, pos, 5, 150);
+    assert_eq!(
+        a,
+        rollout(&mut w2, pos, 5, 150),
+        "two fresh wheels tasks differ"
+    );
+    let _ = rollout(&mut w1, pos, 8, 33);
+    assert_eq!(
+        a,
+        rollout(&mut w1, pos, 5, 150),
+        "a reused wheels task differs"
+    );
+}
+
+#[test]
+fn grid_moves_reach_the_neighbour_centres_in_free_space() {
+    let mut task = GridTask::new(maze(), GridTaskConfig::default()).unwrap();
+    task.reset(0).unwrap();
+    let tol = task.config().position_tolerance;
+    // From cell (1, 1), every action once, staying in the open cells below the long wall.
+    let moves = [
+        (0, (2, 1)),
+        (1, (3, 2)),
+        (4, (2, 2)),
+        (5, (1, 1)),
+        (2, (1, 2)),
+        (7, (2, 1)),
+        (3, (1, 2)),
+        (6, (1, 1)),
+        (8, (1, 1)),
+    ];
+    for (a, cell) in moves {
+        let t = task.step(a).unwrap();
+        assert_eq!(task.cell(), cell, "action {a}");
+        let c = task.cells().centre(cell.0, cell.1);
+        let p = task.pose();
+        assert!(
+            (p.x - c[0]).hypot(p.y - c[1]) <= tol + 1e-9,
+            "action {a}: {p:?} vs {c:?}"
+        );
+        let (nx, _) = task.cells().shape();
+        assert_eq!(t.next_state, cell.0 + nx * cell.1);
+    }
+}
+
+#[test]
+fn grid_heuristic_is_the_neighbour_centre_distance_to_the_goal() {
+    let mut task = GridTask::new(maze(), GridTaskConfig::default()).unwrap();
+    task.reset(0).unwrap();
+    let mut h = [0.0; 9];
+    task.heuristic(&mut h);
+    // From cell (1, 1), centre (0.75, 0.75); goal (3.25, 3.25).
+    let offsets = [
+        (1, 0),
+        (1, 1),
+        (0, 1),
+        (-1, 1),
+        (-1, 0),
+        (-1, -1),
+        (0, -1),
+        (1, -1),
+        (0, 0),
+    ];
+    for (a, (dx, dy)) in offsets.iter().enumerate() {
+        let (x, y) = (0.75 + 0.5 * f64::from(*dx), 0.75 + 0.5 * f64::from(*dy));
+        assert!(
+            (h[a] - (x - 3.25f64).hypot(y - 3.25)).abs() < 1e-12,
+            "action {a}"
+        );
+    }
+}
+
+#[test]
+fn grid_state_space_grows_with_the_optional_inputs() {
+    let task = GridTask::new(maze(), GridTaskConfig::default()).unwrap();
+    assert_eq!(task.state_space().sizes(), &[8, 8]);
+    let cfg = GridTaskConfig {
+        heading_sectors: 4,
+        sonar_bounds: vec![0.2, 0.5],
+        ..GridTaskConfig::default()
+    };
+    let mut task = GridTask::new(maze(), cfg).unwrap();
+    assert_eq!(task.state_space().sizes(), &[8, 8, 4, 3, 3, 3]);
+    let s = task.reset(0).unwrap();
+    // Heading east (sector 0); the front groups see nothing within 0.5 m at the start.
+    let f = task.state_space().features(s).unwrap();
+    assert_eq!(f, vec![1, 1, 0, 2, 2, 2]);
+}
+
+#[test]
+fn wheels_actions_and_their_remaps() {
+    // Index 3i + j for left {-1, 0, 1}[i], right {-1, 0, 1}[j].
+    let speeds = [-1.0, 0.0, 1.0];
+    for i in 0..3 {
+        for j in 0..3 {
+            let (l, r) = (speeds[i], speeds[j]);
+            let expected = match (l, r) {
+                (-1.0, -1.0) => (2.0, 2.0),
+                (-1.0, 0.0) | (0.0, -1.0) => (0.0, 0.0),
+                other => other,
+            };
+            assert_eq!(WHEELS_ACTIONS[3 * i + j], expected, "({l}, {r})");
+        }
+    }
+}
+
+#[test]
+fn wheels_state_space_and_features() {
+    let mut task = WheelsTask::new(maze(), WheelsTaskConfig::default()).unwrap();
+    assert_eq!(task.state_space().n_states(), 1024);
+    assert_eq!(task.state_space().sizes(), &[4, 4, 8, 2, 2, 2]);
+    task.reset(0).unwrap();
+    // Start (0.75, 0.75) heading east: x, y in the first quarter, sector 0, sonars clear.
+    assert_eq!(task.features(), [0, 0, 0, 1, 1, 1]);
+    // Spin on the spot (left back, right forward) for 1 s: ω = 0.0975·2/0.33 rad/s.
+    task.step(2).unwrap();
+    let theta = 0.0975 * 2.0 / 0.33;
+    assert!((task.pose().theta - theta).abs() < 1e-4);
+    let sector =
+        ((theta + std::f64::consts::PI / 8.0) / (std::f64::consts::PI / 4.0)).floor() as usize;
+    assert_eq!(task.features()[2], sector);
+}
+
+#[test]
+fn wheels_heuristic_integrates_each_action_for_one_step() {
+    let mut task = WheelsTask::new(maze(), WheelsTaskConfig::default()).unwrap();
+    task.reset(0).unwrap();
+    let mut h = [0.0; 9];
+    task.heuristic(&mut h);
+    let (r, w) = (0.0975, 0.33);
+    for (a, &(wl, wr)) in WHEELS_ACTIONS.iter().enumerate() {
+        // Closed form from (0.75, 0.75, 0) over 1 s.
+        let (v, om) = (r * (wl + wr) / 2.0, r * (wr - wl) / w);
+        let (x, y) = if om == 0.0 {
+            (0.75 + v, 0.75)
+        } else {
+            (0.75 + v / om * om.sin(), 0.75 + v / om * (1.0 - om.cos()))
+        };
+        assert!(
+            (h[a] - (x - 3.25f64).hypot(y - 3.25)).abs() < 1e-12,
+            "action {a}"
+        );
+        // The physics agrees with the prediction in free space.
+        let mut probe = WheelsTask::new(maze(), WheelsTaskConfig::default()).unwrap();
+        probe.reset(0).unwrap();
+        probe.step(a).unwrap();
+        let p = probe.pose();
+        assert!(
+            (p.x - x).hypot(p.y - y) < 1e-3,
+            "action {a}: {p:?} vs ({x}, {y})"
+        );
+    }
+}
+
+#[test]
+fn paper_and_shaped_rewards() {
+    let paper = RewardConfig::default();
+    assert_eq!(
+        (paper.goal_reward, paper.safe_distance, paper.kind),
+        (10.0, 0.2, RewardKind::Paper)
+    );
+    let mut s = [1.0; 16];
+    assert_eq!(paper.reward(false, &s, 2.0, 2.0), 0.0);
+    s[3] = 0.1;
+    assert_eq!(paper.reward(false, &s, 2.0, 2.0), -2.0);
+    s[9] = 0.15;
+    assert_eq!(paper.reward(false, &s, 2.0, 2.0), -10.0);
+    assert_eq!(paper.reward(true, &s, 2.0, 2.0), 10.0);
+    let shaped = RewardConfig {
+        kind: RewardKind::Shaped,
+        ..RewardConfig::default()
+    };
+    let clear = [1.0; 16];
+    assert_eq!(shaped.reward(false, &clear, 2.0, 1.9), 3.0); // round(1 + 4/1.9) = 3
+    assert_eq!(shaped.reward(false, &clear, 1.0, 0.5), 5.0); // 9, capped at 5
+    assert_eq!(shaped.reward(false, &clear, 2.0, 2.1), -1.0);
+    assert_eq!(shaped.reward(false, &clear, 2.0, 2.05), -0.1);
+    assert_eq!(shaped.reward(true, &clear, 2.0, 0.1), 10.0);
+}
+
+#[test]
+fn reaching_the_goal_terminates_and_stays_rewarded() {
+    // A goal radius covering the start's eastern neighbour.
+    let mut scene = maze();
+    scene.goal.x = 1.25;
+    scene.goal.y = 0.75;
+    scene.goal.radius = 0.2;
+    let mut task = GridTask::new(scene, GridTaskConfig::default()).unwrap();
+    task.reset(0).unwrap();
+    let t = task.step(0).unwrap();
+    assert!(t.terminated && !t.truncated && t.reward == 10.0, "{t:?}");
+    let t = task.step(8).unwrap(); // stay inside the goal
+    assert!(t.terminated && t.reward == 10.0);
+    let t = task.step(4).unwrap(); // leave it
+    assert!(!t.terminated && t.reward <= 0.0);
+}
+
+#[test]
+fn a_wall_ahead_is_a_collision_with_a_penalty() {
+    let mut task = GridTask::new(maze(), GridTaskConfig::default()).unwrap();
+    task.reset(0).unwrap();
+    // West of the start: the robot reaches (0.25, 0.75) with its front 4 cm from the west
+    // wall (no contact, but the front sonars read inside the safe distance) ...
+    let t = task.step(4).unwrap();
+    assert!(!t.collision);
+    assert_eq!(task.cell(), (0, 1));
+    assert!(
+        t.reward < 0.0,
+        "a sonar reads inside the safe distance: {:?}",
+        task.sonar()
+    );
+    // ... and a second move west drives into the wall: a collision, the body stays out.
+    let t = task.step(4).unwrap();
+    assert!(t.collision);
+    assert_eq!(task.cell(), (0, 1));
+    let front = task.pose().x - 0.2105;
+    assert!(
+        front >= -0.005,
+        "body inside the west wall: {:?}",
+        task.pose()
+    );
+}
+
+#[test]
+fn configs_parse_json_overrides_and_reject_bad_values() {
+    let cfg =
+        GridTaskConfig::from_json(r#"{"heading_sectors": 8, "reward": {"safe_distance": 0.3}}"#)
+            .unwrap();
+    assert_eq!(cfg.heading_sectors, 8);
+    assert_eq!(cfg.reward.safe_distance, 0.3);
+    assert_eq!(cfg.reward.goal_reward, 10.0);
+    assert_eq!(
+        GridTaskConfig::from_json(&GridTaskConfig::default().to_json()).unwrap(),
+        GridTaskConfig::default()
+    );
+    let e = GridTaskConfig::from_json(r#"{"heading_sector": 8}"#).unwrap_err();
+    assert!(
+        matches!(e, SimError::Config { .. }) && e.to_string().contains("heading_sector"),
+        "{e}"
+    );
+    let e = WheelsTaskConfig::from_json(r#"{"reward": {"kind": "nope"}}"#).unwrap_err();
+    assert!(e.to_string().contains("nope"), "{e}");
+    let w = WheelsTaskConfig::from_json(r#"{"reward": {"kind": "shaped"}, "step_duration": 0.5}"#)
+        .unwrap();
+    assert_eq!((w.reward.kind, w.step_duration), (RewardKind::Shaped, 0.5));
+
+    let bad_grid = [
+        r#"{"max_wheel_speed": 20.0}"#,
+        r#"{"move_time_limit": 0.0}"#,
+        r#"{"heading_sectors": 1}"#,
+        r#"{"sonar_bounds": [0.5, 0.2]}"#,
+        r#"{"physics": {"dt": -0.1}}"#,
+        r#"{"physics": {"solver_iterations": 0}}"#,
+        r#"{"goal_radius": 0.0}"#,
+        r#"{"reward": {"safe_distance": -1.0}}"#,
+        r#"{"noise": {"dropout": 2.0}}"#,
+    ];
+    for json in bad_grid {
+        let cfg = GridTaskConfig::from_json(json).unwrap();
+        let e = GridTask::new(maze(), cfg).unwrap_err();
+        assert!(
+            matches!(e, SimError::InvalidParameter { .. } | SimError::Core(_)),
+            "{json}: {e}"
+        );
+    }
+    for json in [
+        r#"{"x_levels": 0}"#,
+        r#"{"step_duration": -1.0}"#,
+        r#"{"sonar_bounds": [0.2, 0.2]}"#,
+    ] {
+        let cfg = WheelsTaskConfig::from_json(json).unwrap();
+        assert!(WheelsTask::new(maze(), cfg).is_err(), "{json}");
+    }
+}
+
+#[test]
+fn bad_actions_are_typed_errors() {
+    let mut g = GridTask::new(maze(), GridTaskConfig::default()).unwrap();
+    let mut w = WheelsTask::new(maze(), WheelsTaskConfig::default()).unwrap();
+    for e in [g.step(9).unwrap_err(), w.step(42).unwrap_err()] {
+        assert!(
+            matches!(e, ibsr_core::Error::ActionOutOfRange { .. }),
+            "{e}"
+        );
+    }
+}
