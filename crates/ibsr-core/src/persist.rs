@@ -12,7 +12,7 @@
 //! | RNG | 4 × `u64` xoshiro256++ state |
 //! | temperature | `f64` current temperature |
 //! | LRLE window | `u64` length + (`u64` state, `f64` reward) pairs |
-//! | Sarsa episode state | `f64` Q_old, `u64` count + (`u64` index, `f64` trace), `u64` count + `u64` recent states |
+//! | Sarsa episode state | `f64` Q_old, `u32` compaction phase, `u64` count + (`u64` index, `f64` trace), `u64` count + `u64` recent states |
 //! | Q-bias marginal sums | `u64` count, each `u64` length + `f64` values |
 //! | checksum | `u64` FNV-1a of every preceding byte |
 //!
@@ -156,6 +156,7 @@ impl Agent {
         match &self.learner {
             Learner::TrueOnlineSarsa(l) => {
                 w.f64(l.q_old());
+                w.u32(l.compaction_phase());
                 w.usize(l.n_active_traces());
                 for (index, value) in l.active_traces() {
                     w.usize(index);
@@ -169,6 +170,7 @@ impl Agent {
             }
             Learner::QLearning(_) => {
                 w.f64(0.0);
+                w.u32(0);
                 w.usize(0);
                 w.usize(0);
             }
@@ -270,6 +272,7 @@ impl Agent {
             }
         }
         let q_old = r.f64("Q_old")?;
+        let phase = r.u32("trace compaction phase")?;
         let n_traces = r.count("number of traces", 16)?;
         let mut traces = Vec::with_capacity(n_traces);
         for _ in 0..n_traces {
@@ -281,10 +284,10 @@ impl Agent {
             .collect::<Result<Vec<_>>>()?;
         match &mut agent.learner {
             Learner::TrueOnlineSarsa(l) => l
-                .restore_episode_state(q_old, &traces, &recent)
+                .restore_episode_state(q_old, &traces, &recent, phase)
                 .map_err(|e| bad(format!("trace state: {e}")))?,
             Learner::QLearning(_) => {
-                if q_old != 0.0 || n_traces != 0 || n_recent != 0 {
+                if q_old != 0.0 || phase != 0 || n_traces != 0 || n_recent != 0 {
                     return Err(bad("trace state stored for a Q-learning agent"));
                 }
             }

@@ -269,7 +269,7 @@ fn active_traces_bounded_by_lifetime() {
         (s, a) = (s2, a2);
     }
     // 0.81^t < 1e-16 for t ≥ 175; the visited trace starts at 1.
-    assert!(max_live <= 176, "{max_live}");
+    assert!(max_live <= 176 + 8, "{max_live}"); // + up to 8 steps before a drop
     assert!(max_live >= 170, "{max_live}");
     learner.end_episode();
     assert_eq!(learner.n_active_traces(), 0);

@@ -107,6 +107,23 @@ pub enum Learner {
 }
 
 impl Learner {
+    /// See [`QLearning::update`] / [`TrueOnlineSarsa::update`].
+    #[inline]
+    pub fn update(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+    ) -> Result<()> {
+        match self {
+            Learner::QLearning(l) => l.update(s, a, r, s_next, a_next, terminal),
+            Learner::TrueOnlineSarsa(l) => l.update(s, a, r, s_next, a_next, terminal),
+        }
+    }
+
     /// See [`QLearning::update_with`] / [`TrueOnlineSarsa::update_with`].
     #[allow(clippy::too_many_arguments)]
     #[inline]

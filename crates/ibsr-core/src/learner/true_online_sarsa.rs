@@ -11,9 +11,10 @@ use crate::error::{Error, Result, check_unit_interval};
 /// A trace `e < 1e-16` (half the relative precision of an `f64`) can add at most
 /// `α · |δ + Q − Q_old| · 1e-16 / (1 − γλ)` to its entry over the rest of the episode — the
 /// size of the rounding error that the entry's own sum already carries. Dropping it is what
-/// keeps the per-step cost bounded by the trace lifetime (≈ 175 steps at γλ = 0.81) instead
-/// of growing with the number of entries visited; the tests check that the result agrees
-/// with the dense linear algorithm to 1e-12.
+/// keeps the per-step cost bounded by the trace lifetime (≈ 175–183 steps at γλ = 0.81:
+/// negligible traces are removed every 8 updates) instead of growing with the number of
+/// entries visited; the tests check that the result agrees with the dense linear algorithm
+/// to 1e-12.
 pub const NEGLIGIBLE_TRACE: f64 = 1e-16;
 
 /// How eligibility traces are kept.
@@ -59,15 +60,49 @@ impl TraceMode {
     }
 }
 
-/// One active (non-zero) trace.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Trace {
-    /// Flat table index `s · n_actions + a`.
-    index: usize,
-    state: usize,
-    action: usize,
-    value: f64,
+/// The live traces, structure-of-arrays so that the decay loop vectorises.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Traces {
+    /// Flat table index `s · n_actions + a` of each trace.
+    index: Vec<usize>,
+    /// Its state (for change callbacks) ...
+    state: Vec<u32>,
+    /// ... and action.
+    action: Vec<u32>,
+    /// Its value.
+    value: Vec<f64>,
 }
+
+impl Traces {
+    fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    fn push(&mut self, index: usize, state: usize, action: usize, value: f64) {
+        self.index.push(index);
+        self.state.push(state as u32);
+        self.action.push(action as u32);
+        self.value.push(value);
+    }
+
+    fn swap_remove(&mut self, j: usize) -> usize {
+        self.state.swap_remove(j);
+        self.action.swap_remove(j);
+        self.value.swap_remove(j);
+        self.index.swap_remove(j)
+    }
+
+    fn clear(&mut self) {
+        self.index.clear();
+        self.state.clear();
+        self.action.clear();
+        self.value.clear();
+    }
+}
+
+/// Exact mode drops negligible traces every this many updates (they keep updating their
+/// entries, by less than [`NEGLIGIBLE_TRACE`] each, until then).
+const COMPACT_EVERY: u32 = 8;
 
 /// Sentinel of `slot_of` for "no active trace".
 const NO_SLOT: u32 = u32::MAX;
@@ -105,7 +140,9 @@ pub struct TrueOnlineSarsa {
     mode: TraceMode,
     q: Vec<f64>,
     q_old: f64,
-    traces: Vec<Trace>,
+    traces: Traces,
+    /// Updates since the last removal of negligible traces (exact mode).
+    since_compaction: u32,
     /// `slot_of[x]` = position of entry x's trace in `traces`, or [`NO_SLOT`].
     slot_of: Vec<u32>,
     /// Truncated mode: the most recently visited distinct states, most recent first.
@@ -149,7 +186,8 @@ impl TrueOnlineSarsa {
             mode: TraceMode::Exact,
             q,
             q_old: 0.0,
-            traces: Vec::new(),
+            traces: Traces::default(),
+            since_compaction: 0,
             slot_of,
             recent: VecDeque::new(),
         })
@@ -181,7 +219,7 @@ impl TrueOnlineSarsa {
         a_next: usize,
         terminal: bool,
     ) -> Result<()> {
-        self.update_with(s, a, r, s_next, a_next, terminal, |_, _, _| {})
+        self.update_impl::<false>(s, a, r, s_next, a_next, terminal, |_, _, _| {})
     }
 
     /// [`TrueOnlineSarsa::update`], calling `on_change(state, action, new − old)` for every
@@ -189,6 +227,22 @@ impl TrueOnlineSarsa {
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn update_with(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+        on_change: impl FnMut(usize, usize, f64),
+    ) -> Result<()> {
+        self.update_impl::<true>(s, a, r, s_next, a_next, terminal, on_change)
+    }
+
+    /// The update; `NOTIFY = false` skips the per-entry bookkeeping of `on_change`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn update_impl<const NOTIFY: bool>(
         &mut self,
         s: usize,
         a: usize,
@@ -221,40 +275,28 @@ impl TrueOnlineSarsa {
         let visited = match self.slot_of[x] {
             NO_SLOT => {
                 self.slot_of[x] = self.traces.len() as u32;
-                self.traces.push(Trace {
-                    index: x,
-                    state: s,
-                    action: a,
-                    value: 0.0,
-                });
+                self.traces.push(x, s, a, 0.0);
                 self.traces.len() - 1
             }
             slot => slot as usize,
         };
-        let visited_value = (1.0 - self.alpha) * decay * self.traces[visited].value + 1.0;
-        let floor = match self.mode {
-            TraceMode::Exact => NEGLIGIBLE_TRACE,
-            // `≤ min_trace` is zeroed: drop when value < next float above min_trace.
-            TraceMode::Truncated { min_trace, .. } => next_up(min_trace),
-        };
-
-        // One pass: decay, update Q, drop negligible traces. Walking backwards makes
-        // swap_remove safe (the element moved into slot j has already been processed).
-        let mut j = self.traces.len();
-        while j > 0 {
-            j -= 1;
-            let t = &mut self.traces[j];
-            t.value = if j == visited {
-                visited_value
-            } else {
-                t.value * decay
-            };
-            let old = self.q[t.index];
-            let new = old + step * t.value;
-            self.q[t.index] = new;
-            on_change(t.state, t.action, new - old);
-            if t.value < floor {
-                self.remove_trace(j);
+        let visited_value = (1.0 - self.alpha) * decay * self.traces.value[visited] + 1.0;
+        for v in &mut self.traces.value {
+            *v *= decay;
+        }
+        self.traces.value[visited] = visited_value;
+        let t = &self.traces;
+        if NOTIFY {
+            for (((&i, &v), &st), &ac) in t.index.iter().zip(&t.value).zip(&t.state).zip(&t.action)
+            {
+                let old = self.q[i];
+                let new = old + step * v;
+                self.q[i] = new;
+                on_change(st as usize, ac as usize, new - old);
+            }
+        } else {
+            for (&i, &v) in t.index.iter().zip(&t.value) {
+                self.q[i] += step * v;
             }
         }
         // The correction of the visited entry.
@@ -264,10 +306,35 @@ impl TrueOnlineSarsa {
         on_change(s, a, new - old);
         self.q_old = q_next;
 
-        if let TraceMode::Truncated { max_states, .. } = self.mode {
-            self.truncate_to_recent(s, max_states);
+        match self.mode {
+            TraceMode::Exact => {
+                self.since_compaction += 1;
+                if self.since_compaction >= COMPACT_EVERY {
+                    self.since_compaction = 0;
+                    self.drop_traces_below(NEGLIGIBLE_TRACE);
+                }
+            }
+            TraceMode::Truncated {
+                max_states,
+                min_trace,
+            } => {
+                // `≤ min_trace` is zeroed: keep only values above it.
+                self.drop_traces_below(next_up(min_trace));
+                self.truncate_to_recent(s, max_states);
+            }
         }
         Ok(())
+    }
+
+    /// Removes every trace whose value is below `floor`.
+    fn drop_traces_below(&mut self, floor: f64) {
+        let mut j = self.traces.len();
+        while j > 0 {
+            j -= 1;
+            if self.traces.value[j] < floor {
+                self.remove_trace(j);
+            }
+        }
     }
 
     /// Truncated mode: `s` becomes the most recent state; traces of states pushed out of the
@@ -282,7 +349,7 @@ impl TrueOnlineSarsa {
             let mut j = self.traces.len();
             while j > 0 {
                 j -= 1;
-                if self.traces[j].state == evicted {
+                if self.traces.state[j] as usize == evicted {
                     self.remove_trace(j);
                 }
             }
@@ -292,18 +359,19 @@ impl TrueOnlineSarsa {
     #[inline]
     fn remove_trace(&mut self, j: usize) {
         let removed = self.traces.swap_remove(j);
-        self.slot_of[removed.index] = NO_SLOT;
-        if let Some(moved) = self.traces.get(j) {
-            self.slot_of[moved.index] = j as u32;
+        self.slot_of[removed] = NO_SLOT;
+        if let Some(&moved) = self.traces.index.get(j) {
+            self.slot_of[moved] = j as u32;
         }
     }
 
     /// Ends an episode: all traces and `Q_old` return to 0 (Q is kept).
     pub fn end_episode(&mut self) {
-        for t in &self.traces {
-            self.slot_of[t.index] = NO_SLOT;
+        for &i in &self.traces.index {
+            self.slot_of[i] = NO_SLOT;
         }
         self.traces.clear();
+        self.since_compaction = 0;
         self.recent.clear();
         self.q_old = 0.0;
     }
@@ -323,14 +391,18 @@ impl TrueOnlineSarsa {
     /// The trace of table entry `state · n_actions + action` (0 if not active).
     pub fn trace(&self, state: usize, action: usize) -> f64 {
         match self.slot_of.get(state * self.n_actions + action) {
-            Some(&slot) if slot != NO_SLOT => self.traces[slot as usize].value,
+            Some(&slot) if slot != NO_SLOT => self.traces.value[slot as usize],
             _ => 0.0,
         }
     }
 
     /// The live traces as `(flat index, value)`, in storage order.
     pub fn active_traces(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.traces.iter().map(|t| (t.index, t.value))
+        self.traces
+            .index
+            .iter()
+            .copied()
+            .zip(self.traces.value.iter().copied())
     }
 
     /// Number of live traces (the per-step cost is proportional to it).
@@ -348,14 +420,29 @@ impl TrueOnlineSarsa {
         self.recent.iter().copied()
     }
 
+    /// Exact mode: updates since negligible traces were last dropped (part of the
+    /// within-episode state: it decides when the next drop happens).
+    pub fn compaction_phase(&self) -> u32 {
+        self.since_compaction
+    }
+
     /// Restores the within-episode state saved from [`TrueOnlineSarsa::active_traces`],
-    /// [`TrueOnlineSarsa::q_old`] and [`TrueOnlineSarsa::recent_states`] (used by loading).
+    /// [`TrueOnlineSarsa::q_old`], [`TrueOnlineSarsa::recent_states`] and
+    /// [`TrueOnlineSarsa::compaction_phase`] (used by loading).
     pub fn restore_episode_state(
         &mut self,
         q_old: f64,
         traces: &[(usize, f64)],
         recent: &[usize],
+        compaction_phase: u32,
     ) -> Result<()> {
+        if compaction_phase >= COMPACT_EVERY {
+            return Err(Error::invalid(
+                "compaction_phase",
+                compaction_phase,
+                "must be below the compaction period 8",
+            ));
+        }
         if !q_old.is_finite() {
             return Err(Error::invalid("q_old", q_old, "must be finite"));
         }
@@ -374,12 +461,8 @@ impl TrueOnlineSarsa {
                 return Err(Error::invalid("trace value", value, "must be finite"));
             }
             self.slot_of[index] = self.traces.len() as u32;
-            self.traces.push(Trace {
-                index,
-                state: index / self.n_actions,
-                action: index % self.n_actions,
-                value,
-            });
+            self.traces
+                .push(index, index / self.n_actions, index % self.n_actions, value);
         }
         for &s in recent {
             if s >= self.n_states {
@@ -392,6 +475,7 @@ impl TrueOnlineSarsa {
             self.recent.push_back(s);
         }
         self.q_old = q_old;
+        self.since_compaction = compaction_phase;
         Ok(())
     }
 

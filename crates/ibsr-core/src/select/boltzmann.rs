@@ -26,12 +26,17 @@ fn check_scores(z: &[f64]) -> Result<f64> {
             actual: "0 values".into(),
         });
     }
-    let mut max = f64::NEG_INFINITY;
-    for &v in z {
-        if !v.is_finite() {
-            return Err(Error::invalid("scores", v, "every score must be finite"));
-        }
-        max = max.max(v);
+    // Branch-free scan (vectorises); the error path then finds the culprit.
+    let (max, all_finite) = z.iter().fold((f64::NEG_INFINITY, true), |(m, ok), &v| {
+        (m.max(v), ok & v.is_finite())
+    });
+    if !all_finite {
+        let bad = z
+            .iter()
+            .find(|v| !v.is_finite())
+            .copied()
+            .unwrap_or(f64::NAN);
+        return Err(Error::invalid("scores", bad, "every score must be finite"));
     }
     Ok(max)
 }
@@ -80,16 +85,19 @@ fn weights(z: &[f64], max: f64, t: f64, out: &mut [f64]) -> f64 {
             sum += *o;
         }
     } else {
+        // (v − max) ≤ 0, so exp ≤ 1: no overflow; an overflowed difference (−∞) gives 0.
         let inv_t = 1.0 / t;
-        for (o, &v) in out.iter_mut().zip(z) {
-            // (v − max) ≤ 0; with 1/T = inf (T subnormal) 0·inf would be NaN, so the maximal
-            // scores are set to weight 1 explicitly.
-            *o = if v == max {
-                1.0
-            } else {
-                ((v - max) * inv_t).exp()
-            };
-            sum += *o;
+        if inv_t.is_finite() {
+            for (o, &v) in out.iter_mut().zip(z) {
+                *o = ((v - max) * inv_t).exp();
+                sum += *o;
+            }
+        } else {
+            // Subnormal T: 1/T = ∞ and 0 · ∞ would be NaN, while 0 / T = 0.
+            for (o, &v) in out.iter_mut().zip(z) {
+                *o = ((v - max) / t).exp();
+                sum += *o;
+            }
         }
     }
     sum
@@ -101,6 +109,7 @@ fn weights(z: &[f64], max: f64, t: f64, out: &mut [f64]) -> f64 {
 pub fn sample(weights: &[f64], rng: &mut Rng) -> usize {
     let total: f64 = weights.iter().sum();
     let mut u = rng.uniform() * total;
+    debug_assert!(total > 0.0);
     let mut last_positive = 0;
     for (i, &w) in weights.iter().enumerate() {
         if w > 0.0 {

@@ -2,7 +2,8 @@
 //! (DESIGN.md §3.3): when the robot keeps circling through a few states without reward,
 //! the softmax temperature is raised to break the loop.
 
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::error::{Error, Result, check_non_negative};
 
@@ -33,6 +34,29 @@ pub struct Lrle {
     temperature: f64,
     /// The last `window` (state, reward) pairs, oldest first.
     history: VecDeque<(usize, f64)>,
+    /// How often each state occurs in `history` (its length is the number of distinct states).
+    counts: HashMap<usize, u32, BuildHasherDefault<StateHasher>>,
+}
+
+/// A multiplicative hash for state indices (SipHash's DoS resistance is not needed here and
+/// would cost more than the rest of LRLE).
+#[derive(Debug, Clone, Copy, Default)]
+struct StateHasher(u64);
+
+impl Hasher for StateHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.0 = (x as u64 ^ self.0)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .rotate_left(29);
+    }
 }
 
 impl Lrle {
@@ -62,6 +86,7 @@ impl Lrle {
             t0,
             temperature: t0,
             history: VecDeque::with_capacity(window),
+            counts: HashMap::default(),
         })
     }
 
@@ -71,10 +96,22 @@ impl Lrle {
             return Err(Error::invalid("reward", reward, "must be finite"));
         }
         if self.history.len() == self.window {
-            self.history.pop_front();
+            if let Some((old, _)) = self.history.pop_front() {
+                self.forget(old);
+            }
         }
         self.history.push_back((state, reward));
+        *self.counts.entry(state).or_insert(0) += 1;
         Ok(())
+    }
+
+    fn forget(&mut self, state: usize) {
+        if let Some(c) = self.counts.get_mut(&state) {
+            *c -= 1;
+            if *c == 0 {
+                self.counts.remove(&state);
+            }
+        }
     }
 
     /// Updates and returns the temperature for selecting in `state`.
@@ -88,13 +125,10 @@ impl Lrle {
 
     /// `Some(L / distinct)` when the low-reward-loop condition holds for `state`.
     fn loop_ratio(&self, state: usize) -> Option<f64> {
-        if self.history.len() < self.window || !self.history.iter().any(|&(s, _)| s == state) {
+        if self.history.len() < self.window || !self.counts.contains_key(&state) {
             return None;
         }
-        let mut distinct: Vec<usize> = self.history.iter().map(|&(s, _)| s).collect();
-        distinct.sort_unstable();
-        distinct.dedup();
-        let ratio = self.window as f64 / distinct.len() as f64;
+        let ratio = self.window as f64 / self.counts.len() as f64;
         if ratio <= 2.0 {
             return None;
         }
@@ -135,7 +169,12 @@ impl Lrle {
         if let Some(&(_, r)) = history.iter().find(|(_, r)| !r.is_finite()) {
             return Err(Error::invalid("reward", r, "must be finite"));
         }
-        self.history = history.iter().copied().collect();
+        self.history.clear();
+        self.counts.clear();
+        for &(s, r) in history {
+            self.history.push_back((s, r));
+            *self.counts.entry(s).or_insert(0) += 1;
+        }
         self.temperature = temperature;
         Ok(())
     }
@@ -143,6 +182,7 @@ impl Lrle {
     /// Starts an episode: the window empties and `T` returns to `T0`.
     pub fn reset(&mut self) {
         self.history.clear();
+        self.counts.clear();
         self.temperature = self.t0;
     }
 }

@@ -41,19 +41,24 @@ fn check_shapes(space: &StateSpace, q: &[f64], n_actions: usize, out: &[f64]) ->
     Ok(())
 }
 
-/// Adds `(1/(n k_i)) Σ_{v} Q(s with x_i = v, ·)` to `out` for input `i`.
+/// `s` with `x_i` set to 0: the first state of `SQ(s, x_i)`.
+#[inline]
+fn base_state(state: usize, stride: usize, k: usize) -> usize {
+    state - ((state / stride) % k) * stride
+}
+
+/// Adds `scale · Σ_{v} Q(base + v · stride, ·)` to `out`: the (scaled) sum over `SQ(s, x_i)`
+/// when `base` is [`base_state`].
 #[inline]
 fn add_input_mean(
     q: &[f64],
     n_actions: usize,
-    state: usize,
+    base: usize,
     stride: usize,
     k: usize,
     scale: f64,
     out: &mut [f64],
 ) {
-    let x_i = (state / stride) % k;
-    let base = state - x_i * stride;
     let mut acc = [0.0f64; 16];
     if n_actions <= acc.len() {
         let acc = &mut acc[..n_actions];
@@ -101,7 +106,15 @@ pub fn q_bias(
     let n = space.n_inputs() as f64;
     for (&k, &stride) in space.sizes().iter().zip(space.strides()) {
         let scale = 1.0 / (n * k as f64);
-        add_input_mean(q, n_actions, state, stride, k, scale, out);
+        add_input_mean(
+            q,
+            n_actions,
+            base_state(state, stride, k),
+            stride,
+            k,
+            scale,
+            out,
+        );
     }
     Ok(())
 }
@@ -138,7 +151,14 @@ pub struct QBias {
     marginals: Vec<Marginal>,
     /// Per input: index into `marginals`, or `None` if summed from the table.
     marginal_of_input: Vec<Option<usize>>,
+    /// Per input summed from the table: `base_state` of every state, precomputed (integer
+    /// divisions would cost more than the sums); empty when the space is too large for it.
+    bases: Vec<Vec<u32>>,
 }
+
+/// Base tables are precomputed for spaces of at most this many states (4 bytes per state and
+/// small input).
+const MAX_BASE_TABLE: usize = 1 << 22;
 
 impl QBias {
     /// A bias structure for `space` and `n_actions`, initialised from table `q`, with the
@@ -188,12 +208,25 @@ impl QBias {
                 marginal_of_input.push(None);
             }
         }
+        let bases = (0..space.n_inputs())
+            .map(|i| {
+                let (k, stride) = (space.sizes()[i], space.strides()[i]);
+                if marginal_of_input[i].is_none() && space.n_states() <= MAX_BASE_TABLE {
+                    (0..space.n_states())
+                        .map(|s| base_state(s, stride, k) as u32)
+                        .collect()
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         let mut bias = QBias {
             space: space.clone(),
             n_actions,
             naive_max_size,
             marginals,
             marginal_of_input,
+            bases,
         };
         bias.resync(q)?;
         Ok(bias)
@@ -261,7 +294,13 @@ impl QBias {
         {
             let scale = 1.0 / (n * k as f64);
             match self.marginal_of_input[i] {
-                None => add_input_mean(q, self.n_actions, state, stride, k, scale, out),
+                None => {
+                    let base = match self.bases[i].get(state) {
+                        Some(&b) => b as usize,
+                        None => base_state(state, stride, k),
+                    };
+                    add_input_mean(q, self.n_actions, base, stride, k, scale, out)
+                }
                 Some(mi) => {
                     let m = &self.marginals[mi];
                     debug_assert_eq!((m.input, m.k), (i, k));
@@ -273,6 +312,13 @@ impl QBias {
             }
         }
         Ok(())
+    }
+
+    /// Whether [`QBias::on_change`] does anything (some input uses marginal sums); when not,
+    /// a learner need not report its changes.
+    #[inline]
+    pub fn tracks_changes(&self) -> bool {
+        !self.marginals.is_empty()
     }
 
     /// The threshold below which inputs are summed directly from Q.
