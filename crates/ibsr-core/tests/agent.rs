@@ -401,3 +401,45 @@ fn tosl_ibsr_learns_the_grid_world() {
     );
     assert!(records.iter().all(|r| r.episode_stats[5].goal_reached));
 }
+
+#[test]
+fn train_config_json_and_validation() {
+    let paper = TrainConfig::paper();
+    assert_eq!(
+        (paper.episodes, paper.steps_per_episode, paper.goal_mode),
+        (6, 3600, GoalMode::Latch { steps: 5 })
+    );
+    let json = serde_json::to_string(&paper).unwrap();
+    assert!(
+        json.contains(r#""goal_mode":{"latch":{"steps":5}}"#),
+        "{json}"
+    );
+    assert_eq!(TrainConfig::from_json(&json).unwrap(), paper);
+    let restart = json.replace(r#"{"latch":{"steps":5}}"#, r#""restart""#);
+    assert_eq!(
+        TrainConfig::from_json(&restart).unwrap().goal_mode,
+        GoalMode::Restart
+    );
+    assert!(matches!(
+        TrainConfig::from_json(&json.replace("episodes", "epsiodes")),
+        Err(Error::InvalidConfig(_))
+    ));
+    assert!(matches!(
+        TrainConfig::from_json(&json.replace(r#""episodes":6"#, r#""episodes":0"#)),
+        Err(Error::InvalidParameter {
+            name: "episodes",
+            ..
+        })
+    ));
+    // A mismatched environment is refused.
+    let mut env = GridWorld::parse("S.G").unwrap();
+    let space = StateSpace::new(vec![4]).unwrap();
+    let mut agent = Agent::new(&AgentConfig::q_sr(), &space, 9, 0).unwrap();
+    assert!(matches!(
+        train(&mut env, &mut agent, &paper, 0),
+        Err(Error::ShapeMismatch {
+            name: "environment",
+            ..
+        })
+    ));
+}

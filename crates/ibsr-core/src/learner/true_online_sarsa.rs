@@ -285,18 +285,21 @@ impl TrueOnlineSarsa {
             *v *= decay;
         }
         self.traces.value[visited] = visited_value;
+        // Local slices: stores into the table then cannot alias the learner's fields, so the
+        // compiler keeps pointers and lengths in registers.
+        let q = &mut self.q[..];
         let t = &self.traces;
         if NOTIFY {
             for (((&i, &v), &st), &ac) in t.index.iter().zip(&t.value).zip(&t.state).zip(&t.action)
             {
-                let old = self.q[i];
+                let old = q[i];
                 let new = old + step * v;
-                self.q[i] = new;
+                q[i] = new;
                 on_change(st as usize, ac as usize, new - old);
             }
         } else {
             for (&i, &v) in t.index.iter().zip(&t.value) {
-                self.q[i] += step * v;
+                q[i] += step * v;
             }
         }
         // The correction of the visited entry.
