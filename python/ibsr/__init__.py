@@ -27,6 +27,9 @@ from ibsr._core import (
     boltzmann,
     run_experiment,
 )
+from ibsr.envs import NavigationEnv, register_envs
+
+register_envs()
 
 __all__ = [
     "ActionOutOfRangeError",
@@ -36,6 +39,7 @@ __all__ = [
     "IbsrError",
     "InvalidFeaturesError",
     "InvalidParameterError",
+    "NavigationEnv",
     "PersistError",
     "QLearning",
     "Scene",

@@ -11,9 +11,9 @@ use pyo3::types::{PyBytes, PyDict, PyString};
 use crate::convert::{action_index, f64_vector, state_index, table_to_numpy};
 use crate::errors::{IntoPyResult, Kind, new_err};
 use crate::evaluate::{Episode, Policy, evaluate};
+use crate::py_task::PyTask;
 use crate::record::record_to_dict;
 use crate::space::PyStateSpace;
-use crate::task::PyTask;
 
 /// Python spellings of configuration keys that cannot be used as keyword arguments.
 const ALIASES: [(&str, &str); 1] = [("lam", "lambda")];

@@ -201,6 +201,16 @@ pub fn sim_err(e: ibsr_sim::SimError) -> PyErr {
     new_err(kind_of_sim(&e), e.to_string())
 }
 
+/// Converts a task-building error into its Python exception.
+pub fn build_err(e: crate::task::BuildError) -> PyErr {
+    use crate::task::BuildError as B;
+    match e {
+        B::UnknownKind(_) | B::GridWorldParams(_) => new_err(Kind::Config, e.to_string()),
+        B::Sim(e) => sim_err(e),
+        B::Core(e) => core_err(e),
+    }
+}
+
 /// `?`-friendly conversion of core results.
 pub trait IntoPyResult<T> {
     /// Maps the error into its Python exception.

@@ -10,9 +10,11 @@ use pyo3::types::PyDict;
 use crate::agent::{build_config, train_config};
 use crate::convert::count;
 use crate::errors::IntoPyResult;
+use crate::errors::build_err;
+use crate::py_task::params_json;
 use crate::record::record_to_dict;
 use crate::scene::scene_from_py;
-use crate::task::{TaskSpec, params_json};
+use crate::task::TaskSpec;
 
 /// Runs ``n_runs`` independent runs of ``agent`` (a preset name, with ``agent_params``
 /// overrides) on ``task`` (see ``Task.kinds()``, with ``task_params`` overrides) in ``scene``
@@ -64,7 +66,8 @@ pub fn run_experiment<'py>(
     let agent_config = build_config(py, agent, agent_params)?;
     let config = train_config(episodes, steps, goal_mode, 5, record_trajectory, true)?;
     let scene = scene_from_py(scene)?;
-    let (spec, _) = TaskSpec::new(task, scene, params_json(py, task_params)?)?;
+    let spec = TaskSpec::new(task, scene, params_json(py, task_params)?);
+    spec.build().map_err(build_err)?; // check once, with the error's own Python type
 
     let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
     let report = |finished: usize| {
@@ -85,7 +88,10 @@ pub fn run_experiment<'py>(
                 n_runs,
                 seed,
                 threads,
-                |_run| spec.build(),
+                |_run| {
+                    spec.build()
+                        .map_err(|e| ibsr_core::Error::Env(e.to_string()))
+                },
                 &agent_config,
                 &config,
                 &report,

@@ -13,6 +13,7 @@ mod errors;
 mod evaluate;
 mod experiment;
 mod learners;
+mod py_task;
 mod record;
 mod scene;
 mod select;
@@ -30,7 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(select::boltzmann, m)?)?;
     m.add_class::<agent::PyAgent>()?;
     m.add_class::<scene::PyScene>()?;
-    m.add_class::<task::PyTask>()?;
+    m.add_class::<py_task::PyTask>()?;
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
     Ok(())
 }

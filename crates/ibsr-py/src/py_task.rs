@@ -1,0 +1,229 @@
+//! `ibsr._core.Task`: a navigation task stepped from Python or trained on in Rust.
+
+use ibsr_core::Env;
+use ibsr_core::gridworld::GridWorld;
+use ibsr_sim::Scene;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{action_index, vector_to_numpy};
+use crate::errors::{IntoPyResult, Kind, build_err, new_err};
+use crate::scene::{PyScene, scene_from_py};
+use crate::space::PyStateSpace;
+use crate::task::{AnyTask, TASK_KINDS, TaskSpec};
+
+/// A navigation task the learners can run on, stepped from Python or trained on in Rust.
+///
+/// ``Task(scene, task, params)`` builds the task of kind ``task`` on ``scene``:
+/// ``"grid"`` (cell moves driven on the simulated robot), ``"wheels"`` (wheel-speed actions,
+/// 1 s steps) or ``"gridworld"`` (the scene's cells without physics).
+/// ``Task.gridworld(text)`` builds core's grid world from a text map: one line per row, top
+/// row first, ``#`` wall, ``S`` start, ``G`` goal, ``.`` free.
+///
+/// ``reset(seed)`` returns the start state; ``step(action)`` returns
+/// ``(next_state, reward, terminated, truncated, collision)``; ``heuristic()`` the cost
+/// I(s'_a) (metres to the goal from each action's predicted next position).
+#[pyclass(module = "ibsr._core", name = "Task")]
+pub struct PyTask {
+    inner: AnyTask,
+}
+
+impl PyTask {
+    /// The task.
+    pub fn inner(&self) -> &AnyTask {
+        &self.inner
+    }
+
+    /// The task, mutably.
+    pub fn inner_mut(&mut self) -> &mut AnyTask {
+        &mut self.inner
+    }
+
+    /// The Task behind `value`: a Task itself, or an ibsr Gymnasium env (wrappers are
+    /// unwrapped through `.unwrapped`, and the env keeps its Task in `.task`).
+    pub fn unwrap_env<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTask>> {
+        if let Ok(task) = value.cast::<PyTask>() {
+            return Ok(task.clone());
+        }
+        let inner = value
+            .getattr("unwrapped")
+            .and_then(|env| env.getattr("task"))
+            .ok();
+        match inner.as_ref().map(|t| t.cast::<PyTask>()) {
+            Some(Ok(task)) => Ok(task.clone()),
+            _ => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "expected an ibsr environment or Task, got {}",
+                value.get_type().name()?
+            ))),
+        }
+    }
+}
+
+#[pymethods]
+impl PyTask {
+    /// The task of kind ``task`` on ``scene`` (a Scene, a built-in name or a TOML path),
+    /// with configuration overrides ``params`` (a dict; unknown keys are ConfigError).
+    ///
+    /// ``scene`` defaults to ``"maze4x4"``. ``params`` overrides fields of the task's
+    /// configuration (see ``.config`` for the full set and its defaults).
+    #[new]
+    #[pyo3(signature = (scene = None, task = "grid", params = None))]
+    fn new(
+        py: Python<'_>,
+        scene: Option<&Bound<'_, PyAny>>,
+        task: &str,
+        params: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<Self> {
+        let scene = match scene {
+            Some(s) => scene_from_py(s)?,
+            None => Scene::builtin("maze4x4").py()?,
+        };
+        let params = params_json(py, params)?;
+        let inner = TaskSpec::new(task, scene, params)
+            .build()
+            .map_err(build_err)?;
+        Ok(Self { inner })
+    }
+
+    /// The task kinds the constructor accepts.
+    #[staticmethod]
+    fn kinds() -> Vec<&'static str> {
+        TASK_KINDS.to_vec()
+    }
+
+    /// Core's grid world from a text map (see the class docstring); cells of ``cell_size``
+    /// metres, reward +``reward`` at the goal and -``reward`` for bumping into a wall.
+    #[staticmethod]
+    #[pyo3(signature = (text, *, cell_size = 0.5, reward = 10.0))]
+    fn gridworld(text: &str, cell_size: f64, reward: f64) -> PyResult<Self> {
+        let world = GridWorld::parse(text)
+            .py()?
+            .with_cell_size(cell_size)
+            .py()?
+            .with_reward(reward)
+            .py()?;
+        Ok(Self {
+            inner: AnyTask::World {
+                world: Box::new(world),
+                scene: None,
+            },
+        })
+    }
+
+    /// ``"gridworld"``, ``"grid"`` or ``"wheels"``.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.inner.kind()
+    }
+
+    /// The factored state space.
+    #[getter]
+    fn state_space(&self) -> PyStateSpace {
+        PyStateSpace {
+            inner: self.inner.state_space().clone(),
+        }
+    }
+
+    /// Number of states.
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.inner.state_space().n_states()
+    }
+
+    /// Number of discrete actions.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.inner.n_actions()
+    }
+
+    /// Starts an episode (all its randomness derives from ``seed``); returns the state.
+    fn reset(&mut self, seed: u64) -> PyResult<usize> {
+        self.inner.reset(seed).py()
+    }
+
+    /// Executes ``action``: ``(next_state, reward, terminated, truncated, collision)``.
+    fn step(&mut self, action: i64) -> PyResult<(usize, f64, bool, bool, bool)> {
+        let a = action_index(action, self.inner.n_actions())?;
+        let t = self.inner.step(a).py()?;
+        Ok((
+            t.next_state,
+            t.reward,
+            t.terminated,
+            t.truncated,
+            t.collision,
+        ))
+    }
+
+    /// I(s'_a) for every action: metres from each action's predicted next position to the
+    /// goal.
+    fn heuristic<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let mut out = vec![0.0; self.inner.n_actions()];
+        self.inner.heuristic(&mut out);
+        vector_to_numpy(py, &out)
+    }
+
+    /// The robot's position ``(x, y)`` in metres.
+    #[getter]
+    fn position(&self) -> (f64, f64) {
+        let [x, y] = self.inner.position();
+        (x, y)
+    }
+
+    /// The robot's pose ``(x, y, theta)`` (metres, radians), or None for the grid world.
+    #[getter]
+    fn pose(&self) -> Option<(f64, f64, f64)> {
+        self.inner.pose().map(|p| (p.x, p.y, p.theta))
+    }
+
+    /// The 16 sonar readings (metres, capped at the 1 m range), or None for the grid world.
+    fn sonar<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.sonar().map(|s| vector_to_numpy(py, &s))
+    }
+
+    /// The scene, or None for a grid world built from text.
+    #[getter]
+    fn scene(&self) -> Option<PyScene> {
+        self.inner.scene().map(|s| PyScene { inner: s.clone() })
+    }
+
+    /// The task's complete configuration as a dict (``{}`` for the grid world).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        match self.inner.config_json() {
+            Some(json) => py.import("json")?.call_method1("loads", (json,)),
+            None => Ok(PyDict::new(py).into_any()),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Task({:?}, states={}, actions={})",
+            self.inner.kind(),
+            self.inner.state_space().n_states(),
+            self.inner.n_actions()
+        )
+    }
+}
+
+/// The JSON text of a dict of task overrides, or `None` for no dict / an empty one.
+pub fn params_json(
+    py: Python<'_>,
+    params: Option<&Bound<'_, pyo3::types::PyDict>>,
+) -> PyResult<Option<String>> {
+    match params {
+        Some(p) if !p.is_empty() => {
+            let text = py
+                .import("json")?
+                .call_method1("dumps", (p,))
+                .map_err(|e| {
+                    new_err(
+                        Kind::Config,
+                        format!("task parameters are not JSON-serialisable: {e}"),
+                    )
+                })?;
+            Ok(Some(text.extract()?))
+        }
+        _ => Ok(None),
+    }
+}

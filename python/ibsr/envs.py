@@ -1,0 +1,137 @@
+"""Gymnasium environments over ibsr's navigation tasks.
+
+Registered on ``import ibsr`` (each with ``max_episode_steps=3600``, the paper's episode):
+
+=============================  ============  ==========================================
+id                             scene         task
+=============================  ============  ==========================================
+``ibsr/Maze4x4-v0``            maze4x4       grid: 9 cell moves, state = cell (x, y)
+``ibsr/Scatter6x6-v0``         scatter6x6    grid
+``ibsr/Maze4x4Wheels-v0``      maze4x4       wheels: 9 wheel-speed pairs, 1024 states
+``ibsr/Scatter6x6Wheels-v0``   scatter6x6    wheels
+=============================  ============  ==========================================
+
+``gymnasium.make(id, scene=..., **task_params)`` overrides the scene (a built-in name, a TOML
+path or an ``ibsr.Scene``) and any field of the task's configuration.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium
+from gymnasium import spaces
+
+from ibsr import _core
+
+#: (id, scene, task kind) of every registered environment.
+ENV_IDS: tuple[tuple[str, str, str], ...] = (
+    ("ibsr/Maze4x4-v0", "maze4x4", "grid"),
+    ("ibsr/Scatter6x6-v0", "scatter6x6", "grid"),
+    ("ibsr/Maze4x4Wheels-v0", "maze4x4", "wheels"),
+    ("ibsr/Scatter6x6Wheels-v0", "scatter6x6", "wheels"),
+)
+
+#: The paper's episode length (steps), the registered ``max_episode_steps``.
+EPISODE_STEPS = 3600
+
+
+class NavigationEnv(gymnasium.Env[int, int]):
+    """A Pioneer 3-DX navigating to a goal in a 2D scene, as a tabular Gymnasium env.
+
+    ## Description
+    The robot starts at the scene's start pose and must reach the goal disk. The physics
+    (rapier2d) and the 16 sonar cones run in Rust; the learner sees a discrete state.
+
+    ## Action Space
+    ``Discrete(9)``. Task ``grid``: the moves E, NE, N, NW, W, SW, S, SE, stay to the
+    neighbouring cell. Task ``wheels``: the 3 x 3 grid of wheel speeds of the reference
+    framework. Task ``gridworld``: the grid moves on the scene's cells without physics.
+
+    ## Observation Space
+    ``Discrete(n_states)``: the index of the factored state (``env.state_space`` converts it
+    to features: cell (x, y) for ``grid``; x, y, heading, 3 sonar groups for ``wheels``).
+
+    ## Rewards
+    The paper's Eq. 6 with R = 10 (unless overridden): +R at the goal, -0.2 R when exactly
+    one sonar reads inside the safe distance, -R when more do, 0 otherwise.
+
+    ## Episode End
+    ``terminated`` when the goal is reached; ``truncated`` by the registered time limit of
+    3600 steps (``TimeLimit``). The two are never merged.
+
+    ## Information
+    ``info`` holds ``position`` (x, y) in metres, ``features`` (the state's feature tuple),
+    ``heuristic`` (I(s'_a) for every action: metres from each action's predicted next
+    position to the goal, what TOSL-iBSR needs), and, for the physical tasks, ``pose``
+    (x, y, theta) and ``sonar`` (16 readings, metres); after a step also ``collision``.
+
+    ## Arguments
+    ``scene`` (name, TOML path or Scene), ``task`` (``"grid"``, ``"wheels"`` or
+    ``"gridworld"``), ``render_mode`` (``None`` or ``"rgb_array"``), and keyword overrides of
+    the task's configuration.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}
+
+    def __init__(
+        self,
+        scene: str | _core.Scene = "maze4x4",
+        task: str = "grid",
+        render_mode: str | None = None,
+        **task_params: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise _core.InvalidParameterError(
+                f"invalid parameter `render_mode` = {render_mode!r}: must be one of "
+                f"{[None, *self.metadata['render_modes']]}"
+            )
+        self.task = _core.Task(scene, task, task_params or None)
+        self.state_space = self.task.state_space
+        self.observation_space = spaces.Discrete(self.task.n_states)
+        self.action_space = spaces.Discrete(self.task.n_actions)
+        self.render_mode = render_mode
+        self._state: int | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[int, dict[str, Any]]:
+        super().reset(seed=seed)
+        # The task's own randomness (sonar noise, ...) is seeded from the env's generator, so
+        # reset(seed=s) reproduces the episode and later resets differ from one another.
+        self._state = self.task.reset(int(self.np_random.integers(0, 2**63 - 1)))
+        return self._state, self._info()
+
+    def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        if self._state is None:
+            raise gymnasium.error.ResetNeeded("call reset() before step()")
+        state, reward, terminated, truncated, collision = self.task.step(int(action))
+        self._state = state
+        info = self._info()
+        info["collision"] = collision
+        return state, reward, terminated, truncated, info
+
+    def _info(self) -> dict[str, Any]:
+        assert self._state is not None
+        info: dict[str, Any] = {
+            "position": self.task.position,
+            "features": self.state_space.features(self._state),
+            "heuristic": self.task.heuristic(),
+        }
+        pose = self.task.pose
+        if pose is not None:
+            info["pose"] = pose
+            info["sonar"] = self.task.sonar()
+        return info
+
+
+def register_envs() -> None:
+    """Registers every id of :data:`ENV_IDS` (idempotent)."""
+    for env_id, scene, task in ENV_IDS:
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id,
+                entry_point="ibsr.envs:NavigationEnv",
+                kwargs={"scene": scene, "task": task},
+                max_episode_steps=EPISODE_STEPS,
+            )
