@@ -8,8 +8,8 @@ use crate::error::{Error, Result, check_non_negative, check_unit_interval};
 use crate::learner::{Learner, QLearning, TraceMode, TrueOnlineSarsa};
 use crate::rng::Rng;
 use crate::select::{
-    Annealing, DEFAULT_NAIVE_MAX_SIZE, HeuristicSign, Lrle, QBias, Selection, argmax_random_ties,
-    check_temperature, informed_scores, sample_boltzmann,
+    Annealing, DEFAULT_NAIVE_MAX_SIZE, HeuristicSign, Lrle, QBias, Selection, add_heuristic,
+    argmax_random_ties, check_temperature, sample_boltzmann,
 };
 use crate::space::StateSpace;
 
@@ -386,39 +386,41 @@ impl Agent {
         let n = self.n_actions;
         let q = self.learner.q();
         let row = &q[state * n..(state + 1) * n];
-        match (&self.bias, self.config.selector) {
-            (Some(bias), SelectorKind::QBiased | SelectorKind::Informed) => {
-                bias.bias(q, state, &mut self.scratch)?;
-                for ((z, &qv), &b) in self.z.iter_mut().zip(row).zip(&self.scratch) {
-                    *z = qv + b;
+        let informed = matches!(self.temperature, Temperature::Annealed(_));
+        // Plain Boltzmann reads the table row directly; the other selectors build z.
+        let z: &[f64] = if self.config.selector == SelectorKind::Boltzmann && !informed {
+            row
+        } else {
+            match &self.bias {
+                Some(bias) => {
+                    bias.bias(q, state, &mut self.scratch)?;
+                    for ((z, &qv), &b) in self.z.iter_mut().zip(row).zip(&self.scratch) {
+                        *z = qv + b;
+                    }
                 }
+                None => self.z.copy_from_slice(row),
             }
-            _ => self.z.copy_from_slice(row),
-        }
-        match &mut self.temperature {
-            Temperature::Fixed(t) => {
-                sample_boltzmann(&self.z, *t, &mut self.rng, &mut self.scratch)
-            }
-            Temperature::Lrle(l) => {
-                let t = l.temperature_for(state);
-                sample_boltzmann(&self.z, t, &mut self.rng, &mut self.scratch)
-            }
-            Temperature::Annealed(anneal) => {
-                // z currently holds Q_biased; informed_scores reads it from a copy in scratch.
-                self.scratch.copy_from_slice(&self.z);
-                informed_scores(
-                    &self.scratch,
+            if informed {
+                add_heuristic(
+                    &mut self.z,
                     heuristic,
                     self.config.heuristic_weight,
                     self.config.heuristic_sign,
-                    &mut self.z,
                 )?;
+            }
+            &self.z
+        };
+        match &mut self.temperature {
+            Temperature::Fixed(t) => sample_boltzmann(z, *t, &mut self.rng, &mut self.scratch),
+            Temperature::Lrle(l) => {
+                let t = l.temperature_for(state);
+                sample_boltzmann(z, t, &mut self.rng, &mut self.scratch)
+            }
+            Temperature::Annealed(anneal) => {
                 let t = anneal.temperature();
                 let action = match self.config.selection {
-                    Selection::Sample => {
-                        sample_boltzmann(&self.z, t, &mut self.rng, &mut self.scratch)?
-                    }
-                    Selection::Argmax => argmax_random_ties(&self.z, &mut self.rng)?,
+                    Selection::Sample => sample_boltzmann(z, t, &mut self.rng, &mut self.scratch)?,
+                    Selection::Argmax => argmax_random_ties(z, &mut self.rng)?,
                 };
                 anneal.step();
                 Ok(action)

@@ -281,27 +281,39 @@ impl TrueOnlineSarsa {
             slot => slot as usize,
         };
         let visited_value = (1.0 - self.alpha) * decay * self.traces.value[visited] + 1.0;
-        for v in &mut self.traces.value {
-            *v *= decay;
-        }
-        self.traces.value[visited] = visited_value;
         // Local slices: stores into the table then cannot alias the learner's fields, so the
         // compiler keeps pointers and lengths in registers.
         let q = &mut self.q[..];
-        let t = &self.traces;
+        let t = &mut self.traces;
+        // One pass: decay every trace and add its share of the TD error to its entry; the
+        // visited trace, decayed like the others here, then gets its dutch value and the
+        // difference of its share.
         if NOTIFY {
-            for (((&i, &v), &st), &ac) in t.index.iter().zip(&t.value).zip(&t.state).zip(&t.action)
+            for (((&i, v), &st), &ac) in t
+                .index
+                .iter()
+                .zip(t.value.iter_mut())
+                .zip(&t.state)
+                .zip(&t.action)
             {
+                *v *= decay;
                 let old = q[i];
-                let new = old + step * v;
+                let new = old + step * *v;
                 q[i] = new;
                 on_change(st as usize, ac as usize, new - old);
             }
         } else {
-            for (&i, &v) in t.index.iter().zip(&t.value) {
-                q[i] += step * v;
+            for (&i, v) in t.index.iter().zip(t.value.iter_mut()) {
+                *v *= decay;
+                q[i] += step * *v;
             }
         }
+        let decayed = t.value[visited];
+        t.value[visited] = visited_value;
+        let old = q[x];
+        let new = old + step * (visited_value - decayed);
+        q[x] = new;
+        on_change(s, a, new - old);
         // The correction of the visited entry.
         let old = self.q[x];
         let new = old - self.alpha * (q_sa - self.q_old);

@@ -26,10 +26,17 @@ fn check_scores(z: &[f64]) -> Result<f64> {
             actual: "0 values".into(),
         });
     }
-    // Branch-free scan (vectorises); the error path then finds the culprit.
-    let (max, all_finite) = z.iter().fold((f64::NEG_INFINITY, true), |(m, ok), &v| {
-        (m.max(v), ok & v.is_finite())
-    });
+    // Four independent running maxima: a single chain of dependent `max` operations would
+    // cost more than the rest of a 9-action selection. Finiteness is checked alongside
+    // (a NaN never wins `v > m`, so it must be caught here); the error path finds the culprit.
+    let mut m = [f64::NEG_INFINITY; 4];
+    let mut all_finite = true;
+    for chunk in z.chunks(4) {
+        for (mj, &v) in m.iter_mut().zip(chunk) {
+            *mj = if v > *mj { v } else { *mj };
+            all_finite &= v.is_finite();
+        }
+    }
     if !all_finite {
         let bad = z
             .iter()
@@ -38,6 +45,9 @@ fn check_scores(z: &[f64]) -> Result<f64> {
             .unwrap_or(f64::NAN);
         return Err(Error::invalid("scores", bad, "every score must be finite"));
     }
+    let max01 = if m[1] > m[0] { m[1] } else { m[0] };
+    let max23 = if m[3] > m[2] { m[3] } else { m[2] };
+    let max = if max23 > max01 { max23 } else { max01 };
     Ok(max)
 }
 

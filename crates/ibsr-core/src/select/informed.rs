@@ -72,6 +72,43 @@ pub fn informed_scores(
     Ok(())
 }
 
+/// In place: `z_a ← z_a ∓ w · I(s'_a)` (see [`informed_scores`]).
+#[inline]
+pub fn add_heuristic(
+    z: &mut [f64],
+    heuristic: &[f64],
+    weight: f64,
+    sign: HeuristicSign,
+) -> Result<()> {
+    if heuristic.len() != z.len() {
+        return Err(Error::ShapeMismatch {
+            name: "heuristic",
+            expected: format!("{} values (one per action)", z.len()),
+            actual: format!("{} values", heuristic.len()),
+        });
+    }
+    let w = match sign {
+        HeuristicSign::Subtract => -weight,
+        HeuristicSign::PaperLiteral => weight,
+    };
+    if heuristic.iter().fold(false, |bad, h| bad | !h.is_finite()) {
+        let h = heuristic
+            .iter()
+            .find(|h| !h.is_finite())
+            .copied()
+            .unwrap_or(f64::NAN);
+        return Err(Error::invalid(
+            "heuristic",
+            h,
+            "every heuristic cost must be finite",
+        ));
+    }
+    for (o, &h) in z.iter_mut().zip(heuristic) {
+        *o += w * h;
+    }
+    Ok(())
+}
+
 /// Exponential annealing `T ← max(T_min, T (1 − ε))` per step, from `T_max`.
 ///
 /// ```
