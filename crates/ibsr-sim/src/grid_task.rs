@@ -230,6 +230,21 @@ impl GridTask {
         self.nav.world.time()
     }
 
+    /// Draws the scene with the robot, its current sonar cones and the trajectory since the
+    /// last reset (for Gymnasium's `rgb_array` rendering).
+    pub fn render(&self, options: &crate::render::RenderOptions) -> crate::render::Image {
+        let sonar = self.sonar();
+        crate::render::render_rgb(
+            self.scene(),
+            options,
+            &crate::render::Overlay {
+                robot: Some(self.pose()),
+                sonar: Some(&sonar),
+                trajectory: self.trajectory(),
+            },
+        )
+    }
+
     /// The underlying world (read-only).
     pub fn world(&self) -> &crate::world::World {
         &self.nav.world
