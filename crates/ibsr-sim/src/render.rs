@@ -118,6 +118,10 @@ impl Canvas {
     #[inline]
     fn blend(&mut self, x: usize, y: usize, c: [u8; 3], alpha: f64) {
         let k = 3 * (y * self.img.width + x);
+        if alpha >= 1.0 {
+            self.img.pixels[k..k + 3].copy_from_slice(&c);
+            return;
+        }
         for (i, &ch) in c.iter().enumerate() {
             let old = f64::from(self.img.pixels[k + i]);
             self.img.pixels[k + i] = (old + alpha * (f64::from(ch) - old)).round() as u8;
@@ -200,8 +204,10 @@ impl Canvas {
             return;
         };
         for y in y0..y1 {
+            let dy = y as f64 + 0.5 - p[1];
             for x in x0..x1 {
-                if (x as f64 + 0.5 - p[0]).hypot(y as f64 + 0.5 - p[1]) <= rp {
+                let dx = x as f64 + 0.5 - p[0];
+                if dx * dx + dy * dy <= rp * rp {
                     self.blend(x, y, c, alpha);
                 }
             }
@@ -217,13 +223,18 @@ impl Canvas {
             return;
         };
         let (s, co) = axis.sin_cos();
-        let cos_half = half.cos();
+        let cos2 = half.cos().powi(2);
+        let rp2 = rp * rp;
         for y in y0..y1 {
+            // Pixel y grows downwards: flip to the scene's y-up frame.
+            let dy = p[1] - (y as f64 + 0.5);
             for x in x0..x1 {
-                // Pixel y grows downwards: flip to the scene's y-up frame.
-                let (dx, dy) = (x as f64 + 0.5 - p[0], p[1] - (y as f64 + 0.5));
-                let d = dx.hypot(dy);
-                if d <= rp && (dx * co + dy * s) >= cos_half * d {
+                let dx = x as f64 + 0.5 - p[0];
+                let d2 = dx * dx + dy * dy;
+                let along = dx * co + dy * s;
+                // Inside the range, ahead of the apex, and within the half-angle (squared
+                // forms: no square root per pixel).
+                if d2 <= rp2 && along >= 0.0 && along * along >= cos2 * d2 {
                     self.blend(x, y, c, alpha);
                 }
             }

@@ -1,0 +1,77 @@
+//! criterion group `sim`: the cost of the simulator (DESIGN.md §8, issue 4).
+//!
+//! - `physics_step`: one rapier sub-step of the maze4x4 world, the robot driving an arc;
+//! - `sonar_ring`: all 16 exact sonar cones, robot at the maze's start;
+//! - `agent_step_grid` / `agent_step_wheels`: one task step in maze4x4 (the controller's
+//!   physics sub-steps, contacts, sonar and reward), actions from a fixed pseudo-random
+//!   stream, the task reset every 3600 steps like an episode of the paper;
+//! - `render_maze4x4`: one `rgb_array` frame (scene, robot, cones, trajectory).
+
+use std::hint::black_box;
+
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
+use ibsr_core::{Env, Rng};
+use ibsr_sim::{
+    GridTask, GridTaskConfig, PhysicsConfig, RenderOptions, Scene, WheelSpeeds, WheelsTask,
+    WheelsTaskConfig, World,
+};
+
+fn actions(n: usize) -> Vec<usize> {
+    let mut rng = Rng::new(7);
+    (0..4096).map(|_| rng.below(n)).collect()
+}
+
+fn task_step(g: &mut BenchmarkGroup<'_, WallTime>, name: &str, env: &mut dyn Env) {
+    let stream = actions(env.n_actions());
+    env.reset(0).unwrap();
+    let mut k = 0usize;
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            k += 1;
+            if k % 3600 == 0 {
+                env.reset(k as u64).unwrap();
+            }
+            black_box(env.step(stream[k % stream.len()]).unwrap())
+        })
+    });
+}
+
+fn sim(c: &mut Criterion) {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    let mut g = c.benchmark_group("sim");
+
+    let mut world = World::new(&maze, &PhysicsConfig::default()).unwrap();
+    // A 0.5 m-radius circle from the start: free driving with occasional wall contacts.
+    g.bench_function("physics_step", |b| {
+        b.iter(|| black_box(world.step(black_box(WheelSpeeds::new(2.0, 4.0)))))
+    });
+
+    let world = World::new(&maze, &PhysicsConfig::default()).unwrap();
+    let mut readings = [0.0; 16];
+    g.bench_function("sonar_ring", |b| {
+        b.iter(|| {
+            world.sonar(&mut readings);
+            black_box(readings[0])
+        })
+    });
+
+    let mut grid = GridTask::new(maze.clone(), GridTaskConfig::default()).unwrap();
+    task_step(&mut g, "agent_step_grid", &mut grid);
+    let mut wheels = WheelsTask::new(maze.clone(), WheelsTaskConfig::default()).unwrap();
+    task_step(&mut g, "agent_step_wheels", &mut wheels);
+
+    let mut grid = GridTask::new(maze, GridTaskConfig::default()).unwrap();
+    grid.reset(0).unwrap();
+    for a in actions(9).into_iter().take(40) {
+        grid.step(a).unwrap();
+    }
+    let options = RenderOptions::default();
+    g.bench_function("render_maze4x4", |b| {
+        b.iter(|| black_box(grid.render(&options)))
+    });
+    g.finish();
+}
+
+criterion_group!(sim_group, sim);
+criterion_main!(sim_group);
