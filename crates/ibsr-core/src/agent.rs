@@ -29,7 +29,7 @@ pub enum LearnerKind {
 pub enum SelectorKind {
     /// Boltzmann over the raw Q values of the state (SR, "softmax regression").
     Boltzmann,
-    /// Boltzmann over `Q + bias` ([`crate::select::q_bias`]; QBIASSR).
+    /// Boltzmann over `Q + bias` ([`crate::select::q_bias()`]; QBIASSR).
     QBiased,
     /// Informed-biased: Boltzmann or argmax over `Q + bias ∓ w · I`, annealed (iBSR).
     Informed,

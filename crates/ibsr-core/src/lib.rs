@@ -35,7 +35,7 @@
 //!
 //! ## Paper ambiguities and how they are resolved here
 //! - The Q-bias sum runs over `i = 1..n` and the states of `SQ(s, x_i)` agree with `s` on every
-//!   input except `x_i` (the paper prints `i = 0..n` and `x_j(s) = x_j(s)`): [`select::q_bias`].
+//!   input except `x_i` (the paper prints `i = 0..n` and `x_j(s) = x_j(s)`): [`select::q_bias()`].
 //! - The informed term is *subtracted* by default (a remaining distance is a cost) with a weight
 //!   `w` because Q and metres have different scales; the printed `+ I` is
 //!   [`select::HeuristicSign::PaperLiteral`].

@@ -126,6 +126,14 @@ fn every_invalid_parameter_is_named() {
         Agent::new(&c, &space, 2, 0),
         Err(Error::InvalidParameter { name: "gamma", .. })
     ));
+    // A table that could never be allocated.
+    let huge = StateSpace::new(vec![1 << 20, 1 << 10]).unwrap();
+    for preset in [AgentConfig::q_sr(), AgentConfig::tosl_ibsr()] {
+        assert!(matches!(
+            Agent::new(&preset, &huge, 9, 0),
+            Err(Error::InvalidSize(_))
+        ));
+    }
     c.gamma = 0.9;
     c.initial_q = f64::INFINITY;
     assert!(matches!(
