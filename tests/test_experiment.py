@@ -187,12 +187,14 @@ def test_parameter_grid_rejects_bad_specs(specs, fixed, message):
         experiment.parameter_grid(specs, fixed)
 
 
-def test_progress_bar_counts_to_the_total(tmp_path):
+def test_progress_bar_counts_silently_and_draws_on_exit():
     import io
 
     buf = io.StringIO()
-    bar = experiment.ProgressBar(5, stream=buf)
-    for _ in range(7):
-        bar.advance()
+    bar = experiment.ProgressBar(5, stream=buf, interval_s=3600)
+    with bar:
+        for _ in range(7):
+            bar.advance()  # called from Rust worker threads: must not write
+        assert buf.getvalue().count("\n") <= 1  # at most the ticker's first line
     assert bar.done == 5
     assert buf.getvalue().rstrip().splitlines()[-1].startswith("[" + "#" * 30 + "] 5/5 runs")

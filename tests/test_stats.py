@@ -117,3 +117,14 @@ def test_summarize_drops_non_finite_values_and_counts_the_rest():
 def test_bad_input_is_a_clear_value_error(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_row_quantiles_equal_numpy_quantile():
+    rng = np.random.default_rng(4)
+    for m in (1, 2, 7, 1000, 4001):
+        rows = rng.normal(size=(5, m))
+        for qs in ((0.025, 0.975), (0.1, 0.9), (0.0, 1.0), (0.5, 0.5)):
+            lo, hi = stats._row_quantiles(rows, qs)
+            ref = np.quantile(rows, qs, axis=1)
+            assert np.allclose(lo, ref[0], rtol=0, atol=1e-12)
+            assert np.allclose(hi, ref[1], rtol=0, atol=1e-12)

@@ -30,7 +30,7 @@ __all__ = [
 #: the whole default experiment takes about a minute on 2 cores (see the README).
 DEFAULT_RUNS = 8
 
-_TASKS = ("grid", "wheels")
+_TASKS = ("grid", "wheels", "gridworld")
 _GOAL_MODES = ("latch", "restart", "continue")
 
 
@@ -51,8 +51,9 @@ class ReproduceArgs:
     task: str = field(
         default="grid",
         metadata={
-            "help": "grid: the paper's §V cell moves; wheels: the reference framework's "
-            "1 s wheel-speed steps",
+            "help": "grid: the paper's §V cell moves driving the simulated robot; wheels: "
+            "the reference framework's 1 s wheel-speed steps; gridworld: the same cells "
+            "without physics",
             "choices": _TASKS,
         },
     )
@@ -115,7 +116,9 @@ class SweepArgs:
     learner: str = field(default="tosl-ibsr", metadata=_help("the learner whose parameters vary"))
     seed: int = field(default=1, metadata=_help("base seed"))
     runs: int = field(default=4, metadata=_help("seeded runs per combination and scene"))
-    task: str = field(default="grid", metadata={"help": "grid or wheels", "choices": _TASKS})
+    task: str = field(
+        default="grid", metadata={"help": "grid, wheels or gridworld", "choices": _TASKS}
+    )
     episodes: int = field(default=6, metadata=_help("episodes per run"))
     steps: int = field(default=3600, metadata=_help("steps per episode"))
     goal_mode: str = field(

@@ -42,6 +42,7 @@ import math
 import os
 import platform
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -75,6 +76,10 @@ PAPER_SCENES = ("maze4x4", "scatter6x6")
 #: The learners of the paper's comparison.
 PAPER_LEARNERS = ("q-sr", "tosl-qbiassr", "tosl-ibsr")
 
+#: Bootstrap resamples of the pointwise curve bands (the scalar CIs use ``--bootstrap``):
+#: enough for a smooth band, and it keeps the bands of 130 000 points to about a second.
+CURVE_RESAMPLES = 500
+
 # The per-episode quantities every run record carries (name in the record -> dtype).
 _EPISODE_FIELDS = ("reached_goal", "first_goal_step", "collisions", "path_length")
 
@@ -95,6 +100,7 @@ class RunArrays:
     cpu_env_s: NDArray[np.float64]  # (runs,)
     cpu_total_s: NDArray[np.float64]  # (runs,)
     steps: NDArray[np.float64]  # (runs,) steps simulated per run
+    seeds: tuple[int, ...] = ()  # the seed each run was trained with, when recorded
 
     @property
     def n_runs(self) -> int:
@@ -154,6 +160,7 @@ def stack_runs(records: Sequence[Mapping[str, Any]]) -> RunArrays:
         cpu_env_s=take("cpu_env_s", np.float64),
         cpu_total_s=take("cpu_total_s", np.float64),
         steps=take("steps", np.float64),
+        seeds=tuple(int(r["seed"]) for r in records) if all("seed" in r for r in records) else (),
     )
 
 
@@ -210,6 +217,7 @@ def summarize_cell(
             "total": summ(runs["cpu_total"], 9),
         },
         "runs_reaching_goal": int(np.isfinite(arrays.first_goal_step).any(axis=1).sum()),
+        "run_seeds": list(arrays.seeds),
     }
     if "traps" in runs:
         out["traps"] = summ(runs["traps"], 10)
@@ -261,6 +269,7 @@ def episodes_rows(arrays: RunArrays, labels: Mapping[str, Any]) -> Iterable[dict
             row = dict(labels)
             row.update(
                 run=r,
+                seed=arrays.seeds[r] if arrays.seeds else "",
                 episode=e,
                 final_average_reward=float(final[r, e]),
                 reached_goal=bool(arrays.reached_goal[r, e]),
@@ -489,47 +498,75 @@ class ProgressBar:
     """A small text progress bar on stderr (no dependency).
 
     On a terminal it redraws one line in place; otherwise (a log file, CI) it prints a line
-    at every tenth of the work so logs stay short. ``advance`` may be called from the Rust
-    worker threads' progress callback: the GIL serialises the calls.
+    at every tenth of the work so logs stay short.
+
+    ``advance`` is what the Rust worker threads' progress callback calls, so it only counts:
+    it never writes, sleeps or does anything else that could release the GIL while the
+    native side holds a lock around the callback. Drawing happens on the calling thread
+    (``draw``) and, while the bar is used as a context manager, on a small ticker thread.
     """
 
-    def __init__(self, total: int, label: str = "runs", stream: Any = None, width: int = 30):
+    def __init__(
+        self,
+        total: int,
+        label: str = "runs",
+        stream: Any = None,
+        width: int = 30,
+        interval_s: float = 0.25,
+    ):
         self.total = max(1, int(total))
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
+        self.interval_s = interval_s
         self.done = 0
+        self.note = ""
         self.t0 = time.perf_counter()
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._last_tenth = -1
-        self.note = ""
+        self._stop = threading.Event()
+        self._ticker: threading.Thread | None = None
 
     def advance(self, n: int = 1) -> None:
-        """Count ``n`` more finished units of work and redraw."""
+        """Count ``n`` more finished units of work (no output: see the class docs)."""
         self.done = min(self.total, self.done + n)
+
+    def __enter__(self) -> ProgressBar:
+        self._ticker = threading.Thread(target=self._tick, name="ibsr-progress", daemon=True)
+        self._ticker.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._ticker is not None:
+            self._ticker.join()
         self.draw()
+        if self._tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.interval_s):
+            self.draw()
 
     def draw(self) -> None:
-        """Draw the bar now."""
-        frac = self.done / self.total
+        """Draw the bar now (only when it changed)."""
+        done = self.done
+        frac = done / self.total
         elapsed = time.perf_counter() - self.t0
         eta = elapsed / frac - elapsed if frac > 0 else float("nan")
         filled = round(frac * self.width)
         bar = "#" * filled + "." * (self.width - filled)
-        eta_s = f"{eta:5.0f}s" if math.isfinite(eta) else "    ?s"
-        text = (
-            f"[{bar}] {self.done}/{self.total} {self.label} "
-            f"{elapsed:5.0f}s elapsed, eta {eta_s} {self.note}"
-        )
+        eta_s = f"eta {eta:4.0f}s" if math.isfinite(eta) and done < self.total else ""
+        text = f"[{bar}] {done}/{self.total} {self.label} {elapsed:4.0f}s {eta_s} {self.note}"
         if self._tty:
-            self.stream.write("\r" + text.ljust(100))
-            if self.done >= self.total:
-                self.stream.write("\n")
+            self.stream.write("\r" + text.ljust(110)[:110])
         else:
             tenth = int(frac * 10)
-            if tenth != self._last_tenth:
-                self._last_tenth = tenth
-                self.stream.write(text.rstrip() + "\n")
+            if tenth == self._last_tenth:
+                return
+            self._last_tenth = tenth
+            self.stream.write(text.rstrip() + "\n")
         self.stream.flush()
 
 
@@ -610,6 +647,10 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
     _validate_common(args)
     if not args.learners:
         raise ValueError("--learners needs at least one learner")
+    # Fail on a typo in a second, before any run: resolving checks names and files.
+    learner_configs = {lr: learner_config(lr) for lr in args.learners}
+    for scene in args.scenes:
+        load_scene(scene)
     name, out = _out_dir(args)
 
     # ---- seeding --------------------------------------------------------------------------
@@ -623,30 +664,33 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
     bar = ProgressBar(len(cells_spec) * args.runs, label="runs")
     t0 = time.perf_counter()
     cells: list[CellResult] = []
-    for scene, learner in cells_spec:
-        bar.note = f"{Path(scene).stem} / {learner}"
-        bar.draw()
-        cells.append(
-            run_cell(
-                scene,
-                args.task,
-                learner,
-                None,
-                n_runs=args.runs,
-                seed=seed,
-                episodes=args.episodes,
-                steps=args.steps,
-                goal_mode=args.goal_mode,
-                threads=args.threads,
-                record_trajectory=not args.no_trajectory,
-                progress=_progress_callback(bar),
-                n_resamples=args.bootstrap,
+    with bar:
+        for scene, learner in cells_spec:
+            bar.note = f"{Path(scene).stem} / {learner}"
+            cells.append(
+                run_cell(
+                    scene,
+                    args.task,
+                    learner,
+                    None,
+                    n_runs=args.runs,
+                    seed=seed,
+                    episodes=args.episodes,
+                    steps=args.steps,
+                    goal_mode=args.goal_mode,
+                    threads=args.threads,
+                    record_trajectory=not args.no_trajectory,
+                    progress=_progress_callback(bar),
+                    n_resamples=args.bootstrap,
+                )
             )
-        )
     run_wall = time.perf_counter() - t0
 
     files: list[Path] = []
-    bands = [curve_bands(c.arrays, seed=seed, n_resamples=min(args.bootstrap, 1000)) for c in cells]
+    bands = [
+        curve_bands(c.arrays, seed=seed, n_resamples=min(args.bootstrap, CURVE_RESAMPLES))
+        for c in cells
+    ]
     files.append(write_curves_csv(out / "curves.csv", cells, bands))
     episode_rows = [
         row
@@ -661,14 +705,14 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
     results: dict[str, dict[str, Any]] = {}
     for c in cells:
         results.setdefault(c.scene, {})[c.learner] = {**c.summary, "wall_time_s": c.wall_time_s}
-    summary = {
+    summary: dict[str, Any] = {
         "name": name,
         "results": results,
         "config": {
             "arguments": dataclasses.asdict(args),
             "seed": seed,
             "run_seeds": "run i of every cell: derived in Rust from (seed, i)",
-            "learners": {lr: learner_config(lr) for lr in args.learners},
+            "learners": learner_configs,
             "task": args.task,
             "task_params": task_config(args.task),
             "metric_definitions": "see ibsr.experiment module documentation",
@@ -701,6 +745,7 @@ def _episode_fields(cells: Sequence[CellResult]) -> list[str]:
         "scene",
         "learner",
         "run",
+        "seed",
         "episode",
         "final_average_reward",
         "reached_goal",
@@ -861,6 +906,8 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
     # after an hour: building the learner's configuration checks names and values in Rust.
     for combo in combos:
         learner_config(args.learner, combo, strict=True)
+    for scene in args.scenes:
+        load_scene(scene)
     name, out = _out_dir(args)
 
     # ---- seeding: as in reproduce(), every combination shares the base seed (paired runs).
@@ -870,31 +917,31 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
     episode_rows: list[dict[str, Any]] = []
-    for scene in args.scenes:
-        for combo in combos:
-            bar.note = f"{Path(scene).stem} " + " ".join(f"{k}={v}" for k, v in combo.items())
-            bar.draw()
-            cell = run_cell(
-                scene,
-                args.task,
-                args.learner,
-                combo,
-                n_runs=args.runs,
-                seed=seed,
-                episodes=args.episodes,
-                steps=args.steps,
-                goal_mode=args.goal_mode,
-                threads=args.threads,
-                record_trajectory=False,
-                progress=_progress_callback(bar),
-                n_resamples=args.bootstrap,
-            )
-            row = {"scene": scene, "learner": args.learner, "params": combo}
-            row.update({m: cell.summary[m] for m in SWEEP_METRICS if m in cell.summary})
-            row["n_runs"] = args.runs
-            rows.append(row)
-            labels = {"scene": scene, "learner": args.learner, **combo}
-            episode_rows.extend(episodes_rows(cell.arrays, labels))
+    with bar:
+        for scene in args.scenes:
+            for combo in combos:
+                bar.note = f"{Path(scene).stem} " + " ".join(f"{k}={v}" for k, v in combo.items())
+                cell = run_cell(
+                    scene,
+                    args.task,
+                    args.learner,
+                    combo,
+                    n_runs=args.runs,
+                    seed=seed,
+                    episodes=args.episodes,
+                    steps=args.steps,
+                    goal_mode=args.goal_mode,
+                    threads=args.threads,
+                    record_trajectory=False,
+                    progress=_progress_callback(bar),
+                    n_resamples=args.bootstrap,
+                )
+                row = {"scene": scene, "learner": args.learner, "params": combo}
+                row.update({m: cell.summary[m] for m in SWEEP_METRICS if m in cell.summary})
+                row["n_runs"] = args.runs
+                rows.append(row)
+                labels = {"scene": scene, "learner": args.learner, **combo}
+                episode_rows.extend(episodes_rows(cell.arrays, labels))
     run_wall = time.perf_counter() - t0
 
     param_names = list(dict.fromkeys(k for c in combos for k in c))
@@ -910,7 +957,7 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
             f[f"{m}_ci95_lo"], f[f"{m}_ci95_hi"] = r[m]["ci95"]
         flat.append(f)
     files = [write_csv(out / "sweep.csv", flat, flat_fields)]
-    ep_fields = ["scene", "learner", *param_names, "run", "episode"]
+    ep_fields = ["scene", "learner", *param_names, "run", "seed", "episode"]
     ep_fields += [k for k in episode_rows[0] if k not in ep_fields] if episode_rows else []
     files.append(write_csv(out / "sweep_episodes.csv", episode_rows, ep_fields))
     if not args.no_figures:
@@ -969,72 +1016,61 @@ def _sweep_table(flat: Sequence[Mapping[str, Any]], params: Sequence[str]) -> st
 def learner_config(
     learner: str, params: Mapping[str, Any] | None = None, *, strict: bool = False
 ) -> dict[str, Any]:
-    """The learner's full configuration (paper defaults + ``params``), as Rust resolves it.
+    """The learner's full configuration (preset defaults + ``params``) as Rust resolves it.
 
-    With ``strict=True`` an unknown learner or parameter raises the native core's error.
+    Building a throw-away agent is what validates the configuration: an unknown learner, an
+    unknown parameter or a bad value raises ``ibsr.ConfigError`` (or another
+    ``ibsr.IbsrError``) naming it. ``strict`` is accepted for readability at call sites that
+    rely on that check; the check always happens.
     """
-    return {"name": learner, "overrides": dict(params or {})}
+    import ibsr
+
+    del strict  # the configuration is always validated
+    agent = ibsr.Agent(learner, ibsr.StateSpace([2]), n_actions=9, **dict(params or {}))
+    return dict(agent.config)
 
 
-def task_config(task: str) -> dict[str, Any]:
-    """The task's configuration (the paper's defaults) as recorded in the results."""
-    return {"task": task}
+def task_config(task: str, params: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The task and its parameter overrides, as recorded in the results (empty = defaults)."""
+    return {"task": task, "overrides": dict(params or {})}
 
 
 def load_scene(scene: str) -> Any:
     """An ``ibsr.Scene`` from a builtin name or a scene file (TOML, or a ROS map YAML)."""
     import ibsr
 
-    if scene in ibsr.Scene.builtin_names():
-        return ibsr.Scene.builtin(scene)
-    if not Path(scene).exists():
-        raise ValueError(
-            f"unknown scene {scene!r}: not a builtin ({', '.join(ibsr.Scene.builtin_names())}) "
-            "and no such file"
-        )
-    return ibsr.Scene.load(scene)
+    return ibsr.Scene.resolve(scene)
 
 
-def scene_geometry_from_toml(text: str) -> Any:
-    """The walls, start and goal of a scene file (ibsr's scene TOML format) for the figures.
+def scene_geometry(scene: str | Any, task: str = "grid") -> Any:
+    """The walls, start and goal of a scene (name, file or ``ibsr.Scene``) for the figures.
 
-    The format is documented in ``scenes/README.md``: ``width``, ``height``, ``cell_size``,
-    ``[start] x y``, ``[goal] x y radius`` and ``[[obstacles]] center size angle_deg``,
-    metres and degrees, origin at the area's bottom-left corner.
+    Coordinates are metres with the origin at the area's bottom-left corner (the scene
+    format of ``scenes/README.md``). The cell grid is drawn only for the cell-based tasks
+    (``grid``, ``gridworld``), whose states are those cells.
     """
-    import tomllib
-
     from ibsr.plots import SceneGeometry, Wall
 
-    d = tomllib.loads(text)
+    sc = load_scene(scene) if isinstance(scene, str) else scene
     walls = tuple(
         Wall(
             (float(o["center"][0]), float(o["center"][1])),
             (float(o["size"][0]), float(o["size"][1])),
             math.radians(float(o.get("angle_deg", 0.0))),
         )
-        for o in d.get("obstacles", [])
+        for o in sc.obstacles
     )
+    gx, gy, gr = sc.goal
+    sx, sy, _heading = sc.start
     return SceneGeometry(
-        name=str(d.get("name", "scene")),
-        size=(float(d["width"]), float(d["height"])),
+        name=sc.name,
+        size=(float(sc.width), float(sc.height)),
         walls=walls,
-        start=(float(d["start"]["x"]), float(d["start"]["y"])),
-        goal=(float(d["goal"]["x"]), float(d["goal"]["y"])),
-        goal_radius=float(d["goal"]["radius"]),
-        cell_size=float(d["cell_size"]) if "cell_size" in d else None,
+        start=(float(sx), float(sy)),
+        goal=(float(gx), float(gy)),
+        goal_radius=float(gr),
+        cell_size=float(sc.cell_size) if task in ("grid", "gridworld") else None,
     )
-
-
-def scene_geometry(scene: str, task: str = "grid") -> Any:
-    """The geometry of a builtin scene or scene file, for :func:`ibsr.plots.plot_trajectories`.
-
-    The grid lines are drawn only for the ``grid`` task, whose states are those cells.
-    """
-    geometry = scene_geometry_from_toml(load_scene(scene).to_toml())
-    if task != "grid":
-        geometry = dataclasses.replace(geometry, cell_size=None)
-    return geometry
 
 
 def print_info() -> int:
@@ -1068,7 +1104,9 @@ def scenes_command(args: Any) -> int:
             print(path)
         return 0
     for name in names:
-        geometry = scene_geometry(name)
-        w, h = geometry.size
-        print(f"{name:<12} {w:g} x {h:g} m, {len(geometry.walls)} obstacles")
+        sc = ibsr.Scene.builtin(name)
+        print(
+            f"{name:<12} {sc.width:g} x {sc.height:g} m, {len(sc.obstacles)} obstacles, "
+            f"{sc.grid_shape[0]} x {sc.grid_shape[1]} cells: {sc.description}"
+        )
     return 0

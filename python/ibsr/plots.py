@@ -95,11 +95,11 @@ def _colour(learner: str, index: int) -> str:
     return _LEARNER_COLOURS.get(learner, f"C{index % 10}")
 
 
-def _thin(n: int) -> NDArray[np.intp]:
-    """Indices of at most MAX_PLOTTED_POINTS evenly spaced points of 0..n, last one kept."""
-    if n <= MAX_PLOTTED_POINTS:
+def _thin(n: int, limit: int = MAX_PLOTTED_POINTS) -> NDArray[np.intp]:
+    """Indices of at most ``limit`` evenly spaced points of 0..n, first and last kept."""
+    if n <= limit:
         return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, MAX_PLOTTED_POINTS).round().astype(np.intp))
+    return np.unique(np.linspace(0, n - 1, limit).round().astype(np.intp))
 
 
 def _save(fig: Any, path: Path) -> Path:
@@ -146,7 +146,7 @@ def plot_episode_curves(band: Band, path: str | Path, *, title: str) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4.2))
     cmap = plt.get_cmap("viridis")
     n_episodes = mean.shape[0]
-    idx = _thin(mean.shape[1])
+    idx = _thin(mean.shape[1], MAX_PLOTTED_POINTS // 3)
     for e in range(n_episodes):
         colour = cmap(e / max(1, n_episodes - 1))
         ax.plot(idx, mean[e, idx], color=colour, lw=1.2, label=f"episode {e + 1}")
@@ -166,22 +166,34 @@ def plot_episode_summary(
     *,
     title: str,
 ) -> Path:
-    """Final average reward and success rate per episode, one line per learner, CI bars.
+    """Final average reward, success rate, first goal step and collisions per episode.
 
-    ``per_episode[learner]["final_average_reward"]`` and ``[...]["success_rate"]`` are lists
-    (one entry per episode) of summaries ``{"mean": m, "ci95": [lo, hi]}``.
+    One line per learner with 95 % CI bars. ``per_episode[learner][metric]`` is a list (one
+    entry per episode) of summaries ``{"mean": m, "ci95": [lo, hi]}``; metrics missing for
+    some learner are left out, and the two first ones are required.
     """
-    metrics = [("final_average_reward", "final average reward"), ("success_rate", "success rate")]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(10, 3.8))
-    for ax, (key, label) in zip(axes, metrics, strict=True):
+    metrics = [
+        ("final_average_reward", "final average reward"),
+        ("success_rate", "success rate"),
+        ("first_goal_step", "first goal step"),
+        ("collisions", "collisions"),
+    ]
+    metrics = [(k, label) for k, label in metrics if all(k in t for t in per_episode.values())]
+    cols = 2
+    rows = (len(metrics) + 1) // 2
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(10, 3.4 * rows), squeeze=False, layout="constrained"
+    )
+    n_learners = max(1, len(per_episode))
+    for ax, (key, label) in zip(axes.ravel(), metrics, strict=False):
         for i, (learner, table) in enumerate(per_episode.items()):
             entries = table[key]
-            x = np.arange(1, len(entries) + 1)
+            x = np.arange(1, len(entries) + 1) + (i - (n_learners - 1) / 2) * 0.08
             m = np.array([_or_nan(e["mean"]) for e in entries])
             lo = np.array([_or_nan(e["ci95"][0]) for e in entries])
             hi = np.array([_or_nan(e["ci95"][1]) for e in entries])
             ax.errorbar(
-                x + (i - 1) * 0.08,
+                x,
                 m,
                 yerr=[m - lo, hi - m],
                 color=_colour(learner, i),
@@ -193,10 +205,12 @@ def plot_episode_summary(
         ax.set_xlabel("episode")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[1].set_ylim(-0.05, 1.05)
-    axes[0].legend(loc="best", fontsize="small")
+        if key == "success_rate":
+            ax.set_ylim(-0.05, 1.05)
+    for ax in axes.ravel()[len(metrics) :]:
+        ax.set_visible(False)
+    axes[0][0].legend(loc="best", fontsize="small")
     fig.suptitle(title)
-    fig.tight_layout()
     return _save(fig, Path(path))
 
 
@@ -218,7 +232,7 @@ def plot_trajectories(
     """
     panels: list[tuple[str, Any]] = list(trajectories.items()) or [("", None)]
     n = len(panels)
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.6), squeeze=False, layout="constrained")
     for i, (ax, (learner, traj)) in enumerate(zip(axes[0], panels, strict=True)):
         _draw_scene(ax, scene)
         if traj is None:  # the scene alone
@@ -229,7 +243,6 @@ def plot_trajectories(
             ax.plot(*xy[-1], marker="x", color="k", ms=7)
         ax.set_title(learner)
     fig.suptitle(title)
-    fig.tight_layout()
     return _save(fig, Path(path))
 
 

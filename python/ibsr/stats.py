@@ -14,6 +14,7 @@ records ``n`` so a reader can tell.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -54,6 +55,27 @@ def _resample_weights(n: int, n_resamples: int, seed: int) -> NDArray[np.float64
     """
     rng = np.random.Generator(np.random.PCG64(seed))
     return rng.multinomial(n, np.full(n, 1.0 / n), size=n_resamples).astype(np.float64)
+
+
+def _row_quantiles(
+    rows: NDArray[np.float64], qs: tuple[float, float]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The ``qs`` quantiles of every row, as ``numpy.quantile``'s default ("linear") method.
+
+    A full sort per row is not needed for two quantiles: one ``numpy.partition`` places the
+    (at most four) order statistics that the linear interpolation reads, which is several
+    times faster on the (steps x resamples) matrices of the curve bands.
+    """
+    m = rows.shape[1]
+    positions = [q * (m - 1) for q in qs]
+    kth = sorted({math.floor(p) for p in positions} | {math.ceil(p) for p in positions})
+    part = np.partition(rows, kth, axis=1)
+    out = []
+    for p in positions:
+        f, c = math.floor(p), math.ceil(p)
+        frac = p - f
+        out.append(part[:, f] + (part[:, c] - part[:, f]) * frac)
+    return out[0], out[1]
 
 
 def bootstrap_mean_ci(
@@ -118,14 +140,15 @@ def bootstrap_curve_ci(
     flat = c.reshape(c.shape[0], -1)
     n, width = flat.shape
     weights = _resample_weights(n, n_resamples, seed) / n
-    q = [(1.0 - confidence) / 2.0, (1.0 + confidence) / 2.0]
+    q = ((1.0 - confidence) / 2.0, (1.0 + confidence) / 2.0)
     lo = np.empty(width)
     hi = np.empty(width)
     block = max(1, _CURVE_BLOCK_VALUES // n_resamples)
     for start in range(0, width, block):
         stop = min(width, start + block)
-        means = weights @ flat[:, start:stop]
-        lo[start:stop], hi[start:stop] = np.quantile(means, q, axis=0)
+        # (columns, resamples), each row contiguous for the selection below.
+        means = np.ascontiguousarray((weights @ flat[:, start:stop]).T)
+        lo[start:stop], hi[start:stop] = _row_quantiles(means, q)
     # A constant column gives resample means that differ from the constant by a rounding
     # error of the weighted sum; clamp the band into the data's range so constant data has
     # an exactly zero-width interval, as it must.
