@@ -11,7 +11,7 @@ import pytest
 
 LEARNERS = ["q-sr", "tosl-qbiassr", "tosl-ibsr"]
 SCENES = ["maze4x4", "scatter6x6"]
-TASK = ["--task", "gridworld"]
+TASK: list[str] = []  # the default task (grid, with physics)
 
 
 def ibsr(*args, cwd=None, timeout=600):
