@@ -158,6 +158,7 @@ impl GridTask {
     /// A grid task in `scene`.
     pub fn new(scene: Scene, config: GridTaskConfig) -> Result<Self> {
         config.validate()?;
+        scene.validate(&format!("scene `{}`", scene.name))?;
         let cells = CellGrid::new(&scene);
         let (nx, ny) = cells.shape();
         let mut sizes = vec![nx, ny];

@@ -3,8 +3,35 @@
 //! A rapier2d Pioneer 3-DX with 16 sonar cones, the paper's two scenes, and the `grid` and
 //! `wheels` navigation tasks implementing [`ibsr_core::Env`].
 //!
+//! - [`World`]: a scene's rapier world — static walls, the robot a dynamic body driven by
+//!   wheel speeds ([`WheelSpeeds`], differential drive, exact per sub-step), never passing
+//!   through walls; [`World::sonar`] reads the exact nearest obstacle in each 30° cone
+//!   ([`sonar`]).
+//! - [`Scene`]: TOML scene files with validation, the built-in `maze4x4` and `scatter6x6`,
+//!   ROS `map_server` maps ([`rosmap`]); [`CellGrid`]: the scene at the cell level.
+//! - [`GridTask`] and [`WheelsTask`]: the two tasks (DESIGN.md §6), configured by
+//!   [`GridTaskConfig`] / [`WheelsTaskConfig`] (serde, JSON overrides); rewards in [`reward`].
+//! - [`render_rgb`]: pictures of a scene, the robot, its cones and a trajectory (RGB8, PNG).
+//!
 //! Coordinates are metres in the scene frame (origin at the area's bottom-left corner, x
-//! east, y north), headings radians counter-clockwise from east; see [`scene`].
+//! east, y north), headings radians counter-clockwise from east; see [`scene`]. Poses convert
+//! to and from nalgebra's `Isometry2<f64>` ([`rapier2d::na`], the nalgebra rapier uses).
+//!
+//! ```
+//! use ibsr_core::Env;
+//! use ibsr_sim::{GridTask, GridTaskConfig, Scene};
+//!
+//! let mut task = GridTask::new(Scene::builtin("maze4x4")?, GridTaskConfig::default())?;
+//! let s = task.reset(42)?;
+//! let mut costs = [0.0; 9];
+//! task.heuristic(&mut costs); // I(s'_a): metres from each target cell centre to the goal
+//! let t = task.step(0)?; // drive one cell east
+//! assert!(t.next_state != s && !t.terminated);
+//! let pose = task.pose(); // x, y, theta
+//! let sonar: [f64; 16] = task.sonar();
+//! assert!(pose.x > 1.2 && sonar.iter().all(|&r| (0.0..=1.0).contains(&r)));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 
 pub mod cells;

@@ -54,6 +54,12 @@ impl Image {
     }
 }
 
+/// The largest image [`render_rgb`] draws (pixels); larger requests are scaled down.
+pub const MAX_PIXELS: usize = 1 << 24;
+
+/// Cell grids with more cells than this are not drawn (they would be solid grey lines).
+const MAX_DRAWN_CELLS: usize = 40_000;
+
 /// How to draw.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -62,7 +68,8 @@ pub struct RenderOptions {
     pub pixels_per_metre: f64,
     /// Blank border around the area (pixels).
     pub margin: usize,
-    /// Draw the cell grid lines and shade the blocked cells.
+    /// Draw the cell grid lines and shade the blocked cells (skipped for grids of more than
+    /// 40 000 cells).
     pub show_cells: bool,
     /// Draw the start pose.
     pub show_start: bool,
@@ -258,7 +265,9 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
     } else {
         RenderOptions::default().pixels_per_metre
     };
-    let margin = options.margin.min(10_000);
+    // Keep the image within MAX_PIXELS whatever the scene and scale asked for.
+    let ppm = ppm.min((MAX_PIXELS as f64 / (scene.width * scene.height)).sqrt());
+    let margin = options.margin.min(1000);
     let width = (scene.width * ppm).ceil() as usize + 2 * margin;
     let height = (scene.height * ppm).ceil() as usize + 2 * margin;
     let mut cv = Canvas {
@@ -271,7 +280,8 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
         margin: margin as f64,
         height_m: scene.height,
     };
-    if options.show_cells {
+    let (nx, ny) = scene.grid_shape();
+    if options.show_cells && nx * ny <= MAX_DRAWN_CELLS {
         let grid = CellGrid::new(scene);
         let (nx, ny) = grid.shape();
         let c = grid.cell_size();

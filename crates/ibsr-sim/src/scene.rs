@@ -43,6 +43,11 @@ use crate::error::{Result, SimError};
 use crate::pose::Pose;
 use crate::shapes;
 
+/// The largest side of a scene's area (m).
+pub const MAX_EXTENT: f64 = 10_000.0;
+/// The most grid cells a scene may have (`⌈width / cell_size⌉ · ⌈height / cell_size⌉`).
+pub const MAX_CELLS: usize = 1 << 22;
+
 /// The scenes shipped with the crate, as `(name, TOML text)`.
 const BUILTIN: [(&str, &str); 2] = [
     ("maze4x4", include_str!("../scenes/maze4x4.toml")),
@@ -270,7 +275,8 @@ impl Scene {
 
     /// Checks that the scene is possible; errors name `origin` and the offending field.
     ///
-    /// Rejected: non-finite numbers; non-positive `width`, `height`, `cell_size`, goal
+    /// Rejected: non-finite numbers; an area side above [`MAX_EXTENT`] or more than
+    /// [`MAX_CELLS`] cells; non-positive `width`, `height`, `cell_size`, goal
     /// `radius`, obstacle sizes, or `boundary_thickness` of an enclosed scene; a cell larger
     /// than the area; a start or goal outside the area; a goal inside an obstacle; a start
     /// pose at which the robot's body overlaps an obstacle or sticks out of the area.
@@ -297,6 +303,24 @@ impl Scene {
         positive("width", self.width)?;
         positive("height", self.height)?;
         positive("cell_size", self.cell_size)?;
+        for (field, v) in [("width", self.width), ("height", self.height)] {
+            if v > MAX_EXTENT {
+                return Err(err(
+                    field,
+                    format!("{v} m exceeds the largest area side, {MAX_EXTENT} m"),
+                ));
+            }
+        }
+        let cells = (self.width / self.cell_size).ceil() * (self.height / self.cell_size).ceil();
+        if cells > MAX_CELLS as f64 {
+            return Err(err(
+                "cell_size",
+                format!(
+                    "{} m gives {cells} cells, more than {MAX_CELLS}",
+                    self.cell_size
+                ),
+            ));
+        }
         if self.cell_size > self.width.min(self.height) {
             return Err(err(
                 "cell_size",

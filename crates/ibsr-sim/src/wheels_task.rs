@@ -128,6 +128,7 @@ impl WheelsTask {
     /// A wheels task in `scene`.
     pub fn new(scene: Scene, config: WheelsTaskConfig) -> Result<Self> {
         config.validate()?;
+        scene.validate(&format!("scene `{}`", scene.name))?;
         let sonar_levels = Discretiser::new(config.sonar_bounds.clone())?;
         let k = sonar_levels.n_levels();
         let space = StateSpace::new(vec![

@@ -96,10 +96,12 @@ impl World {
         Self::with_robot_at(scene, config, scene.start_pose())
     }
 
-    /// Builds the world of `scene` with the robot at `pose` (not checked for overlaps: a
-    /// robot placed inside a wall is pushed out by the solver).
+    /// Builds the world of `scene` with the robot at `pose` (not checked for overlaps with
+    /// obstacles, unlike a scene's start pose: a robot placed inside a wall is in contact
+    /// from the first step).
     pub fn with_robot_at(scene: &Scene, config: &PhysicsConfig, pose: Pose) -> Result<World> {
         config.validate()?;
+        scene.validate(&format!("scene `{}`", scene.name))?;
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
             return Err(SimError::invalid(
                 "pose",

@@ -67,6 +67,11 @@ fn tosl_ibsr_reaches_the_grid_goal_quickly_and_stays_quick() {
     );
 }
 
+/// The wheels task is learned with the reference framework's shaped reward, the reward it was
+/// designed with. Under the paper's Eq. 6 (0 unless near a wall or at the goal) and these
+/// coarse 1 m × 1 m position levels, Q-learning finds the goal by chance only and then learns
+/// mostly to avoid penalties: standing still (three of the nine actions stop the robot) is
+/// worth 0, and first-goal steps do not fall within a few episodes.
 #[test]
 fn q_learning_learns_the_wheels_task_with_the_shaped_reward() {
     let mut config = WheelsTaskConfig::default();

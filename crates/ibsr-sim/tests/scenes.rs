@@ -396,3 +396,18 @@ fn cell_paths_join_start_and_goal_without_one_cell_lanes() {
         );
     }
 }
+
+#[test]
+fn oversized_scenes_are_rejected_before_anything_is_allocated() {
+    let (field, _) = field_error(&MAZE_TOML.replacen("width = 4.0", "width = 1e9", 1));
+    assert_eq!(field, "width");
+    let (field, msg) = field_error(&MAZE_TOML.replacen("cell_size = 0.5", "cell_size = 0.0001", 1));
+    assert_eq!(field, "cell_size", "{msg}");
+    // A scene built in code and never validated is checked by the simulator too.
+    let mut scene = Scene::builtin("maze4x4").unwrap();
+    scene.width = f64::NAN;
+    let e = ibsr_sim::World::new(&scene, &ibsr_sim::PhysicsConfig::default()).unwrap_err();
+    assert!(matches!(e, SimError::InvalidField { .. }), "{e}");
+    assert!(ibsr_sim::GridTask::new(scene.clone(), Default::default()).is_err());
+    assert!(ibsr_sim::WheelsTask::new(scene, Default::default()).is_err());
+}
