@@ -1,5 +1,6 @@
 """ibsr.Scene: built-in scenes, TOML round trip, validation errors naming file and field."""
 
+import numpy as np
 import pytest
 
 import ibsr
@@ -94,3 +95,77 @@ def test_missing_scene_file(tmp_path):
         ibsr.Scene.load(tmp_path / "nothing.toml")
     with pytest.raises(ibsr.SceneError):
         ibsr.Scene.resolve(str(tmp_path / "nothing.toml"))
+
+
+def test_render_frame_and_png(tmp_path):
+    scene = ibsr.Scene.builtin("maze4x4")
+    plain = scene.render()
+    assert plain.dtype == np.uint8 and plain.shape == (424, 424, 3)
+    small = scene.render(pixels_per_metre=50.0, margin=0)
+    assert small.shape == (200, 200, 3)
+    trajectory = np.array([[0.75, 0.75], [1.75, 0.75], [1.75, 1.25]])
+    drawn = scene.render(robot=(1.75, 1.25, 1.57), sonar=np.full(16, 0.5), trajectory=trajectory)
+    assert drawn.shape == plain.shape and not np.array_equal(drawn, plain)
+    path = tmp_path / "scene.png"
+    scene.save_png(path, trajectory=trajectory)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib.image
+
+    loaded = matplotlib.image.imread(path)
+    assert loaded.shape[:2] == (424, 424)
+    expected = scene.render(trajectory=trajectory)
+    np.testing.assert_array_equal(np.round(loaded[..., :3] * 255).astype(np.uint8), expected)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"pixels_per_metre": 0.0}, ibsr.InvalidParameterError, "pixels_per_metre"),
+        ({"pixels_per_metre": float("nan")}, ibsr.InvalidParameterError, "pixels_per_metre"),
+        ({"margin": -1}, ibsr.InvalidParameterError, "margin"),
+        ({"trajectory": np.zeros((4, 3))}, ibsr.ShapeMismatchError, "trajectory"),
+        ({"robot": (1.0,)}, ibsr.ShapeMismatchError, "robot"),
+        ({"robot": (1.0, 1.0), "sonar": np.ones(15)}, ibsr.ShapeMismatchError, "sonar"),
+        ({"sonar": np.ones(16)}, ibsr.InvalidParameterError, "robot"),
+    ],
+)
+def test_render_rejects_bad_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        ibsr.Scene.builtin("maze4x4").render(**kwargs)
+
+
+def write_ros_map(directory, rows, resolution=0.1):
+    """A P5 PGM (0 = occupied, 254 = free) and its map_server YAML."""
+    height, width = len(rows), len(rows[0])
+    pixels = bytes(0 if ch == "#" else 254 for row in rows for ch in row)
+    (directory / "map.pgm").write_bytes(f"P5\n{width} {height}\n255\n".encode() + pixels)
+    (directory / "map.yaml").write_text(
+        "image: map.pgm\n"
+        f"resolution: {resolution}\n"
+        "origin: [0.0, 0.0, 0.0]\n"
+        "negate: 0\n"
+        "occupied_thresh: 0.65\n"
+        "free_thresh: 0.196\n"
+    )
+    return directory / "map.yaml"
+
+
+def test_ros_map_becomes_a_scene(tmp_path):
+    rows = ["." * 30] * 30
+    rows = [row[:14] + "##" + row[16:] if 5 <= k < 25 else row for k, row in enumerate(rows)]
+    yaml = write_ros_map(tmp_path, rows)
+    scene = ibsr.Scene.from_ros_map(yaml, start=(0.5, 1.5, 0.0), goal=(2.5, 1.5))
+    assert (scene.width, scene.height) == pytest.approx((3.0, 3.0))
+    assert scene.obstacles, "the occupied column must become obstacles"
+    # Every obstacle lies within the occupied column x in [1.4, 1.6], y in [0.5, 2.5].
+    for o in scene.obstacles:
+        (cx, cy), (sx, sy) = o["center"], o["size"]
+        assert 1.4 - 1e-9 <= cx - sx / 2 and cx + sx / 2 <= 1.6 + 1e-9
+        assert 0.5 - 1e-9 <= cy - sy / 2 and cy + sy / 2 <= 2.5 + 1e-9
+    task = ibsr.Task(scene, "grid")
+    assert task.n_states == 36
+    with pytest.raises(ibsr.SceneError, match="start"):
+        ibsr.Scene.from_ros_map(yaml, start=(1.5, 1.5), goal=(2.5, 1.5))
+    (tmp_path / "map.yaml").write_text("image: map.pgm\nresolution: -1\n")
+    with pytest.raises(ibsr.SceneError, match=r"map\.yaml"):
+        ibsr.Scene.from_ros_map(yaml, start=(0.5, 1.5), goal=(2.5, 1.5))

@@ -27,13 +27,13 @@ PROGRAM = textwrap.dedent(
         out = (run["rewards"], agent.q, agent.to_bytes())
     else:
         import gymnasium
-        env = gymnasium.make(kind)
+        env = gymnasium.make(kind, noise={"range_std": 0.02, "dropout": 0.05})
         obs, info = env.reset(seed=21)
         env.action_space.seed(5)
         trace = [(obs, info["position"])]
         for _ in range(60):
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-            trace.append((obs, reward, terminated, truncated, info["position"]))
+            trace.append((obs, reward, terminated, truncated, info["pose"], info["sonar"]))
         out = trace
     sys.stdout.buffer.write(pickle.dumps(out))
     """
@@ -59,7 +59,9 @@ def assert_identical(a, b):
         assert a == b
 
 
-@pytest.mark.parametrize("kind", ["experiment", "agent"])
+@pytest.mark.parametrize(
+    "kind", ["experiment", "agent", "ibsr/Scatter6x6-v0", "ibsr/Maze4x4Wheels-v0"]
+)
 def test_two_processes_give_identical_results(kind):
     first, second = run_in_subprocess(kind), run_in_subprocess(kind)
     assert_identical(first, second)

@@ -31,7 +31,7 @@ def test_registered_with_the_papers_episode_length(env_id):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_check_env(env_id):
-    env = gymnasium.make(env_id)
+    env = gymnasium.make(env_id, render_mode="rgb_array")
     check_env(env.unwrapped)
 
 
@@ -153,3 +153,23 @@ def test_python_side_training_loop_reaches_the_goal_and_terminates():
             x, y = info["position"]
             assert np.hypot(x - gx, y - gy) <= radius + 1e-9
     assert all(reached)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_render_returns_the_simulators_frame(env_id):
+    env = gymnasium.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert isinstance(frame, np.ndarray)
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    scene = env.unwrapped.task.scene
+    # 100 pixels per metre plus the margin on both sides.
+    assert frame.shape[:2] == (round(scene.height * 100) + 24, round(scene.width * 100) + 24)
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 3  # walls, goal, robot, background
+    for _ in range(3):
+        env.step(0)
+    moved = env.render()
+    assert moved.shape == frame.shape and not np.array_equal(moved, frame)
+    plain = gymnasium.make(env_id)
+    plain.reset(seed=0)
+    assert plain.render() is None

@@ -1,5 +1,7 @@
 """Save -> load gives the same agent, continuing identically; damaged files are rejected."""
 
+import pickle
+
 import numpy as np
 import pytest
 from conftest import MAZE
@@ -69,6 +71,15 @@ def test_bytes_round_trip():
     copy = ibsr.Agent.from_bytes(agent.to_bytes())
     np.testing.assert_array_equal(copy.q, agent.q)
     assert copy.to_bytes() == agent.to_bytes()
+
+
+def test_pickle_round_trip():
+    agent, task = trained("tosl-ibsr")
+    copy = pickle.loads(pickle.dumps(agent))
+    np.testing.assert_array_equal(copy.q, agent.q)
+    original = continue_step_by_step(agent, task)
+    again = continue_step_by_step(copy, ibsr.Task.gridworld(MAZE))
+    assert original[0] == again[0]
 
 
 def test_save_leaves_no_temporary_file_and_overwrites(tmp_path):

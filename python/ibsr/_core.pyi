@@ -9,6 +9,7 @@ import numpy.typing as npt
 
 _ArrayLike: TypeAlias = npt.ArrayLike
 _FloatArray: TypeAlias = npt.NDArray[np.float64]
+_Frame: TypeAlias = npt.NDArray[np.uint8]
 
 __all__ = [
     "ActionOutOfRangeError",
@@ -225,6 +226,7 @@ class Agent:
     def to_bytes(self) -> bytes: ...
     @staticmethod
     def from_bytes(data: bytes) -> Agent: ...
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]: ...
 
 @final
 class Scene:
@@ -240,8 +242,44 @@ class Scene:
     def from_toml(text: str, origin: str = "<string>") -> Scene: ...
     @staticmethod
     def resolve(name_or_path: str) -> Scene: ...
+    @staticmethod
+    def from_ros_map(
+        yaml_path: str | os.PathLike[str],
+        *,
+        start: Sequence[float],
+        goal: tuple[float, float],
+        goal_radius: float = 0.5,
+        cell_size: float = 0.5,
+        name: str = "ros_map",
+        unknown_is_occupied: bool = True,
+    ) -> Scene: ...
     def to_toml(self) -> str: ...
     def save(self, path: str | os.PathLike[str]) -> None: ...
+    def render(
+        self,
+        *,
+        robot: Sequence[float] | None = None,
+        sonar: _ArrayLike | None = None,
+        trajectory: _ArrayLike | None = None,
+        pixels_per_metre: float = 100.0,
+        margin: int = 12,
+        show_cells: bool = True,
+        show_start: bool = True,
+    ) -> _Frame:
+        """The scene (and optional robot, sonar cones, trajectory) as an RGB uint8 frame."""
+    def save_png(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        robot: Sequence[float] | None = None,
+        sonar: _ArrayLike | None = None,
+        trajectory: _ArrayLike | None = None,
+        pixels_per_metre: float = 100.0,
+        margin: int = 12,
+        show_cells: bool = True,
+        show_start: bool = True,
+    ) -> None:
+        """Writes ``render(...)`` as a PNG file, atomically (e.g. a run's trajectory)."""
     @property
     def name(self) -> str: ...
     @property
@@ -296,6 +334,14 @@ class Task:
     def position(self) -> tuple[float, float]: ...
     @property
     def pose(self) -> tuple[float, float, float] | None: ...
+    def render(
+        self,
+        *,
+        pixels_per_metre: float = 100.0,
+        margin: int = 12,
+        show_cells: bool = True,
+        show_start: bool = True,
+    ) -> _Frame: ...
     def sonar(self) -> _FloatArray | None: ...
     @property
     def scene(self) -> Scene | None: ...

@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import gymnasium
+import numpy as np
 from gymnasium import spaces
 
 from ibsr import _core
@@ -72,7 +73,7 @@ class NavigationEnv(gymnasium.Env[int, int]):
     the task's configuration.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -110,6 +111,12 @@ class NavigationEnv(gymnasium.Env[int, int]):
         info = self._info()
         info["collision"] = collision
         return state, reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """The current frame, (height, width, 3) uint8, when ``render_mode="rgb_array"``."""
+        if self.render_mode == "rgb_array":
+            return self.task.render()
+        return None
 
     def _info(self) -> dict[str, Any]:
         assert self._state is not None

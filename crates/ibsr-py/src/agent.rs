@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
 use crate::convert::{action_index, f64_vector, state_index, table_to_numpy};
-use crate::errors::{IntoPyResult, Kind, new_err};
+use crate::errors::{IntoPyResult, Kind, detach_guarded, new_err};
 use crate::evaluate::{Episode, Policy, evaluate};
 use crate::py_task::PyTask;
 use crate::record::record_to_dict;
@@ -260,7 +260,7 @@ impl PyAgent {
         check_task_fits(&self.inner, task.inner())?;
         let task = task.inner_mut();
         let agent = &mut self.inner;
-        let record = py.detach(|| train(task, agent, &config, seed)).py()?;
+        let record = detach_guarded(py, || train(task, agent, &config, seed))?.py()?;
         record_to_dict(py, &record)
     }
 
@@ -299,9 +299,8 @@ impl PyAgent {
         check_task_fits(&self.inner, task.inner())?;
         let task = task.inner_mut();
         let agent = &self.inner;
-        let result = py
-            .detach(|| evaluate(task, agent, episodes, steps, seed, policy))
-            .py()?;
+        let result =
+            detach_guarded(py, || evaluate(task, agent, episodes, steps, seed, policy))?.py()?;
         let d = PyDict::new(py);
         let floats = |f: fn(&Episode) -> f64| PyArray1::from_iter(py, result.iter().map(f));
         let ints = |f: fn(&Episode) -> i64| PyArray1::from_iter(py, result.iter().map(f));
@@ -388,14 +387,14 @@ impl PyAgent {
     /// Raises PersistError if the file cannot be written.
     fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
         let agent = &self.inner;
-        py.detach(|| agent.save(&path)).py()
+        detach_guarded(py, || agent.save(&path))?.py()
     }
 
     /// Reads an agent written by ``save``; continues exactly where the saved one stopped.
     /// Raises PersistError for a missing, truncated, corrupt or mismatched file.
     #[staticmethod]
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
-        let inner = py.detach(|| Agent::load(&path)).py()?;
+        let inner = detach_guarded(py, || Agent::load(&path))?.py()?;
         Ok(Self { inner })
     }
 
@@ -410,6 +409,18 @@ impl PyAgent {
         Ok(Self {
             inner: Agent::from_bytes(data).py()?,
         })
+    }
+
+    /// Pickling support: an agent pickles as the bytes of ``to_bytes``.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let from_bytes = slf.get_type().getattr("from_bytes")?;
+        Ok((
+            from_bytes,
+            (PyBytes::new(py, &slf.borrow().inner.to_bytes()),),
+        ))
     }
 
     fn __repr__(&self) -> String {

@@ -228,3 +228,24 @@ impl<T> IntoPyResult<T> for Result<T, ibsr_sim::SimError> {
         self.map_err(sim_err)
     }
 }
+
+/// Runs `f` with the GIL released, turning a panic (a bug: no user input should cause one)
+/// into an `IbsrError` instead of letting it unwind into the interpreter.
+pub fn detach_guarded<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    F: FnOnce() -> T + Send,
+    T: Send,
+{
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
+        .map_err(|payload| {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            new_err(
+                Kind::Ibsr,
+                format!("internal error in ibsr (please report it): {what}"),
+            )
+        })
+}

@@ -9,8 +9,8 @@ use pyo3::types::PyDict;
 
 use crate::agent::{build_config, train_config};
 use crate::convert::count;
-use crate::errors::IntoPyResult;
 use crate::errors::build_err;
+use crate::errors::{IntoPyResult, detach_guarded};
 use crate::py_task::params_json;
 use crate::record::record_to_dict;
 use crate::scene::scene_from_py;
@@ -82,22 +82,21 @@ pub fn run_experiment<'py>(
             });
         }
     };
-    let records = py
-        .detach(|| {
-            run_many_with_progress(
-                n_runs,
-                seed,
-                threads,
-                |_run| {
-                    spec.build()
-                        .map_err(|e| ibsr_core::Error::Env(e.to_string()))
-                },
-                &agent_config,
-                &config,
-                &report,
-            )
-        })
-        .py()?;
+    let records = detach_guarded(py, || {
+        run_many_with_progress(
+            n_runs,
+            seed,
+            threads,
+            |_run| {
+                spec.build()
+                    .map_err(|e| ibsr_core::Error::Env(e.to_string()))
+            },
+            &agent_config,
+            &config,
+            &report,
+        )
+    })?
+    .py()?;
     if let Some(e) = callback_error
         .into_inner()
         .unwrap_or_else(|p| p.into_inner())

@@ -15,6 +15,7 @@ mod experiment;
 mod learners;
 mod py_task;
 mod record;
+mod render;
 mod scene;
 mod select;
 mod space;

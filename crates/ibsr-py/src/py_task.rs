@@ -8,7 +8,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{action_index, vector_to_numpy};
-use crate::errors::{IntoPyResult, Kind, build_err, new_err};
+use crate::errors::{IntoPyResult, Kind, build_err, detach_guarded, new_err};
+use crate::render;
 use crate::scene::{PyScene, scene_from_py};
 use crate::space::PyStateSpace;
 use crate::task::{AnyTask, TASK_KINDS, TaskSpec};
@@ -138,14 +139,17 @@ impl PyTask {
     }
 
     /// Starts an episode (all its randomness derives from ``seed``); returns the state.
-    fn reset(&mut self, seed: u64) -> PyResult<usize> {
-        self.inner.reset(seed).py()
+    fn reset(&mut self, py: Python<'_>, seed: u64) -> PyResult<usize> {
+        let inner = &mut self.inner;
+        detach_guarded(py, || inner.reset(seed))?.py()
     }
 
     /// Executes ``action``: ``(next_state, reward, terminated, truncated, collision)``.
-    fn step(&mut self, action: i64) -> PyResult<(usize, f64, bool, bool, bool)> {
+    fn step(&mut self, py: Python<'_>, action: i64) -> PyResult<(usize, f64, bool, bool, bool)> {
         let a = action_index(action, self.inner.n_actions())?;
-        let t = self.inner.step(a).py()?;
+        // A physical step simulates up to seconds of robot time: let other threads run.
+        let inner = &mut self.inner;
+        let t = detach_guarded(py, || inner.step(a))?.py()?;
         Ok((
             t.next_state,
             t.reward,
@@ -179,6 +183,42 @@ impl PyTask {
     /// The 16 sonar readings (metres, capped at the 1 m range), or None for the grid world.
     fn sonar<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.sonar().map(|s| vector_to_numpy(py, &s))
+    }
+
+    /// The current frame as a (height, width, 3) uint8 array: the scene, the robot with its
+    /// sonar cones, and the trajectory since the last reset (the grid world draws the robot's
+    /// cell centre, without sonars).
+    #[pyo3(signature = (*, pixels_per_metre = 100.0, margin = 12, show_cells = true, show_start = true))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        pixels_per_metre: f64,
+        margin: i64,
+        show_cells: bool,
+        show_start: bool,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
+        let image = match &self.inner {
+            AnyTask::Grid(t) => t.render(&options),
+            AnyTask::Wheels(t) => t.render(&options),
+            AnyTask::World { world, scene } => {
+                let scene = scene.as_deref().ok_or_else(|| {
+                    new_err(
+                        Kind::Env,
+                        "this grid world was built from text and has no scene to draw",
+                    )
+                })?;
+                let [x, y] = world.position();
+                render::draw(
+                    scene,
+                    &options,
+                    Some(ibsr_sim::Pose::new(x, y, 0.0)),
+                    None,
+                    &[],
+                )?
+            }
+        };
+        render::image_to_numpy(py, image)
     }
 
     /// The scene, or None for a grid world built from text.

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::IntoPyResult;
+use crate::render;
 
 /// A scene: a rectangular area (metres, origin at its bottom-left corner, x east, y north),
 /// rectangular walls and obstacles, the robot's start pose and the goal disk, and the cell
@@ -140,6 +141,100 @@ impl PyScene {
         self.inner.grid_shape()
     }
 
+    /// Loads a ROS map_server occupancy map (YAML + PGM) as an enclosed scene: occupied
+    /// pixels become box obstacles (runs merged into rectangles). ``start`` is ``(x, y)`` or
+    /// ``(x, y, theta)`` and ``goal`` ``(x, y)``, in the map frame (metres, radians).
+    #[staticmethod]
+    #[pyo3(signature = (
+        yaml_path, *, start, goal, goal_radius = 0.5, cell_size = 0.5, name = "ros_map",
+        unknown_is_occupied = true
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_ros_map(
+        yaml_path: PathBuf,
+        start: &Bound<'_, PyAny>,
+        goal: (f64, f64),
+        goal_radius: f64,
+        cell_size: f64,
+        name: &str,
+        unknown_is_occupied: bool,
+    ) -> PyResult<Self> {
+        let start = render::pose(Some(start))?.unwrap_or(ibsr_sim::Pose::new(0.0, 0.0, 0.0));
+        let options = ibsr_sim::RosMapOptions {
+            name: name.to_string(),
+            start,
+            goal: [goal.0, goal.1],
+            goal_radius,
+            cell_size,
+            unknown_is_occupied,
+        };
+        Ok(Self {
+            inner: Scene::from_ros_map(&yaml_path, &options).py()?,
+        })
+    }
+
+    /// Draws the scene (walls, start, goal, cells) as a (height, width, 3) uint8 array, with
+    /// an optional ``robot`` pose ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and
+    /// a ``trajectory`` of (k, 2) positions.
+    #[pyo3(signature = (
+        *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = 12,
+        show_cells = true, show_start = true
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        robot: Option<&Bound<'py, PyAny>>,
+        sonar: Option<&Bound<'py, PyAny>>,
+        trajectory: Option<&Bound<'py, PyAny>>,
+        pixels_per_metre: f64,
+        margin: i64,
+        show_cells: bool,
+        show_start: bool,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        let image = self.draw(
+            robot,
+            sonar,
+            trajectory,
+            pixels_per_metre,
+            margin,
+            show_cells,
+            show_start,
+        )?;
+        render::image_to_numpy(py, image)
+    }
+
+    /// Writes the picture of ``render`` (same arguments) as a PNG file, atomically.
+    #[pyo3(signature = (
+        path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0,
+        margin = 12, show_cells = true, show_start = true
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn save_png(
+        &self,
+        path: PathBuf,
+        robot: Option<&Bound<'_, PyAny>>,
+        sonar: Option<&Bound<'_, PyAny>>,
+        trajectory: Option<&Bound<'_, PyAny>>,
+        pixels_per_metre: f64,
+        margin: i64,
+        show_cells: bool,
+        show_start: bool,
+    ) -> PyResult<()> {
+        let image = self.draw(
+            robot,
+            sonar,
+            trajectory,
+            pixels_per_metre,
+            margin,
+            show_cells,
+            show_start,
+        )?;
+        image
+            .save_png(&path)
+            .map_err(|e| crate::errors::new_err(crate::errors::Kind::Ibsr, e.to_string()))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scene({:?}, {} x {} m, {} obstacles)",
@@ -148,6 +243,26 @@ impl PyScene {
             self.inner.height,
             self.inner.obstacles.len()
         )
+    }
+}
+
+impl PyScene {
+    #[allow(clippy::too_many_arguments)]
+    fn draw(
+        &self,
+        robot: Option<&Bound<'_, PyAny>>,
+        sonar: Option<&Bound<'_, PyAny>>,
+        trajectory: Option<&Bound<'_, PyAny>>,
+        pixels_per_metre: f64,
+        margin: i64,
+        show_cells: bool,
+        show_start: bool,
+    ) -> PyResult<ibsr_sim::Image> {
+        let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
+        let robot = render::pose(robot)?;
+        let sonar = render::sonar(sonar)?;
+        let trajectory = render::trajectory(trajectory)?;
+        render::draw(&self.inner, &options, robot, sonar.as_ref(), &trajectory)
     }
 }
 
