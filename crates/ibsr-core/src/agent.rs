@@ -439,17 +439,11 @@ impl Agent {
         a_next: usize,
         terminal: bool,
     ) -> Result<()> {
-        let bias = &mut self.bias;
-        match bias {
-            Some(bias) => {
-                self.learner
-                    .update_with(s, a, r, s_next, a_next, terminal, |st, ac, d| {
-                        bias.on_change(st, ac, d)
-                    })?
-            }
-            None => self
+        match &mut self.bias {
+            Some(bias) if bias.tracks_changes() => self
                 .learner
-                .update_with(s, a, r, s_next, a_next, terminal, |_, _, _| {})?,
+                .update_with_sink(s, a, r, s_next, a_next, terminal, bias)?,
+            _ => self.learner.update(s, a, r, s_next, a_next, terminal)?,
         }
         if let Temperature::Lrle(l) = &mut self.temperature {
             l.record(s, r)?;

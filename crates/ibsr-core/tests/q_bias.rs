@@ -55,7 +55,8 @@ proptest! {
     }
 
     /// Every threshold (all inputs incremental, some, none) agrees with the naive bias after
-    /// a long stream of true online Sarsa updates reported through the change callback.
+    /// a long stream of true online Sarsa updates reported through the change callback and
+    /// the bulk sink.
     #[test]
     fn incremental_equals_naive_after_updates(
         sizes in prop::collection::vec(1usize..7, 1..4),
@@ -76,9 +77,14 @@ proptest! {
         for step in 0..3000 {
             let (s2, a2) = (rng.below(space.n_states()), rng.below(n_actions));
             let r = rng.uniform() * 20.0 - 10.0;
-            learner
-                .update_with(s, a, r, s2, a2, false, |st, ac, d| bias.on_change(st, ac, d))
-                .unwrap();
+            // Both ways of reporting changes: per entry, and in bulk.
+            if step % 2 == 0 {
+                learner
+                    .update_with(s, a, r, s2, a2, false, |st, ac, d| bias.on_change(st, ac, d))
+                    .unwrap();
+            } else {
+                learner.update_with_sink(s, a, r, s2, a2, false, &mut bias).unwrap();
+            }
             if step % 97 == 0 {
                 learner.end_episode();
             }

@@ -10,6 +10,15 @@ pub mod q_learning;
 pub mod true_online_sarsa;
 
 pub use q_learning::QLearning;
+
+/// Receives the table changes of a learner's update in bulk (faster than a per-entry
+/// callback when an update changes many entries, as true online Sarsa does).
+pub trait QChangeSink {
+    /// `Q(states[j], actions[j])` grew by `scale · values[j]`, for every `j`.
+    fn add_scaled(&mut self, states: &[u32], actions: &[u32], values: &[f64], scale: f64);
+    /// `Q(state, action)` grew by `delta`.
+    fn add(&mut self, state: usize, action: usize, delta: f64);
+}
 pub use true_online_sarsa::{NEGLIGIBLE_TRACE, TraceMode, TrueOnlineSarsa};
 
 use crate::error::{Error, Result};
@@ -141,6 +150,27 @@ impl Learner {
             Learner::QLearning(l) => l.update_with(s, a, r, s_next, a_next, terminal, on_change),
             Learner::TrueOnlineSarsa(l) => {
                 l.update_with(s, a, r, s_next, a_next, terminal, on_change)
+            }
+        }
+    }
+
+    /// See [`QLearning::update_with_sink`] / [`TrueOnlineSarsa::update_with_sink`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn update_with_sink(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+        sink: &mut impl QChangeSink,
+    ) -> Result<()> {
+        match self {
+            Learner::QLearning(l) => l.update_with_sink(s, a, r, s_next, a_next, terminal, sink),
+            Learner::TrueOnlineSarsa(l) => {
+                l.update_with_sink(s, a, r, s_next, a_next, terminal, sink)
             }
         }
     }

@@ -1,6 +1,6 @@
 //! Tabular Q-learning (Watkins), the learner of the Q-SR baseline.
 
-use super::{alloc_table, check_q0, check_transition};
+use super::{QChangeSink, alloc_table, check_q0, check_transition};
 use crate::error::{Result, check_unit_interval};
 
 /// Tabular Q-learning: `Q(s,a) += α (r + γ max_b Q(s',b) − Q(s,a))`, with no bootstrap from a
@@ -86,6 +86,24 @@ impl QLearning {
         self.q[x] = new;
         on_change(s, a, new - old);
         Ok(())
+    }
+
+    /// [`QLearning::update`], reporting the change to `sink`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn update_with_sink(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+        sink: &mut impl QChangeSink,
+    ) -> Result<()> {
+        self.update_with(s, a, r, s_next, a_next, terminal, |st, ac, d| {
+            sink.add(st, ac, d)
+        })
     }
 
     /// Ends an episode. Q-learning keeps no per-episode state, so this does nothing; it

@@ -3,7 +3,7 @@
 
 use std::collections::VecDeque;
 
-use super::{alloc_table, check_q0, check_transition, table_len};
+use super::{QChangeSink, alloc_table, check_q0, check_transition, table_len};
 use crate::error::{Error, Result, check_unit_interval};
 
 /// Below this, an exact-mode trace is dropped from the active set.
@@ -103,6 +103,14 @@ impl Traces {
 /// Exact mode drops negligible traces every this many updates (they keep updating their
 /// entries, by less than [`NEGLIGIBLE_TRACE`] each, until then).
 const COMPACT_EVERY: u32 = 8;
+
+/// The sink of updates that report nothing.
+struct NoSink;
+
+impl QChangeSink for NoSink {
+    fn add_scaled(&mut self, _: &[u32], _: &[u32], _: &[f64], _: f64) {}
+    fn add(&mut self, _: usize, _: usize, _: f64) {}
+}
 
 /// Sentinel of `slot_of` for "no active trace".
 const NO_SLOT: u32 = u32::MAX;
@@ -219,7 +227,34 @@ impl TrueOnlineSarsa {
         a_next: usize,
         terminal: bool,
     ) -> Result<()> {
-        self.update_impl::<false>(s, a, r, s_next, a_next, terminal, |_, _, _| {})
+        self.update_impl::<false>(
+            s,
+            a,
+            r,
+            s_next,
+            a_next,
+            terminal,
+            |_, _, _| {},
+            None::<&mut NoSink>,
+        )
+    }
+
+    /// [`TrueOnlineSarsa::update`], reporting all changes to `sink` in bulk: one
+    /// [`QChangeSink::add_scaled`] over the live traces and one [`QChangeSink::add`] for the
+    /// visited entry's correction.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn update_with_sink(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        a_next: usize,
+        terminal: bool,
+        sink: &mut impl QChangeSink,
+    ) -> Result<()> {
+        self.update_impl::<false>(s, a, r, s_next, a_next, terminal, |_, _, _| {}, Some(sink))
     }
 
     /// [`TrueOnlineSarsa::update`], calling `on_change(state, action, new − old)` for every
@@ -236,7 +271,16 @@ impl TrueOnlineSarsa {
         terminal: bool,
         on_change: impl FnMut(usize, usize, f64),
     ) -> Result<()> {
-        self.update_impl::<true>(s, a, r, s_next, a_next, terminal, on_change)
+        self.update_impl::<true>(
+            s,
+            a,
+            r,
+            s_next,
+            a_next,
+            terminal,
+            on_change,
+            None::<&mut NoSink>,
+        )
     }
 
     /// The update; `NOTIFY = false` skips the per-entry bookkeeping of `on_change`.
@@ -251,6 +295,7 @@ impl TrueOnlineSarsa {
         a_next: usize,
         terminal: bool,
         mut on_change: impl FnMut(usize, usize, f64),
+        mut sink: Option<&mut impl QChangeSink>,
     ) -> Result<()> {
         check_transition(self.n_states, self.n_actions, s, a, r, s_next)?;
         if a_next >= self.n_actions {
@@ -314,11 +359,18 @@ impl TrueOnlineSarsa {
         let new = old + step * (visited_value - decayed);
         q[x] = new;
         on_change(s, a, new - old);
+        if let Some(sink) = sink.as_deref_mut() {
+            // Every entry has now grown by step · (its current trace), up to rounding.
+            sink.add_scaled(&t.state, &t.action, &t.value, step);
+        }
         // The correction of the visited entry.
         let old = self.q[x];
         let new = old - self.alpha * (q_sa - self.q_old);
         self.q[x] = new;
         on_change(s, a, new - old);
+        if let Some(sink) = sink {
+            sink.add(s, a, new - old);
+        }
         self.q_old = q_next;
 
         match self.mode {

@@ -11,6 +11,7 @@
 //! typos (there are `n` inputs, and the states must agree with `s` on the other inputs).
 
 use crate::error::{Error, Result};
+use crate::learner::QChangeSink;
 use crate::space::StateSpace;
 
 /// Inputs of at most this many values are summed directly from Q; larger ones use marginal
@@ -367,5 +368,26 @@ impl QBias {
             m.sums.copy_from_slice(s);
         }
         Ok(())
+    }
+}
+
+/// The marginal sums follow a learner's bulk change reports.
+impl QChangeSink for QBias {
+    #[inline]
+    fn add_scaled(&mut self, states: &[u32], actions: &[u32], values: &[f64], scale: f64) {
+        let n_actions = self.n_actions;
+        for m in &mut self.marginals {
+            // Local slices keep the loop tight (no reloads through `self`).
+            let projection = &m.projection[..];
+            let sums = &mut m.sums[..];
+            for ((&st, &ac), &v) in states.iter().zip(actions).zip(values) {
+                sums[projection[st as usize] as usize * n_actions + ac as usize] += scale * v;
+            }
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, state: usize, action: usize, delta: f64) {
+        self.on_change(state, action, delta);
     }
 }
