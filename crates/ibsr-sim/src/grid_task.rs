@@ -22,7 +22,8 @@ pub const GRID_ACTION_NAMES: [&str; 9] = ["E", "NE", "N", "NW", "W", "SW", "S", 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridTaskConfig {
-    /// Physics sub-step and solver.
+    /// Physics sub-step and solver (default sub-step 0.1 s: the controller never asks for
+    /// more than one sub-step's worth of turn or travel, so it is exact at that rate).
     pub physics: PhysicsConfig,
     /// The reward scheme.
     pub reward: RewardConfig,

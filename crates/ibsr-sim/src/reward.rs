@@ -32,7 +32,8 @@ pub struct RewardConfig {
     pub kind: RewardKind,
     /// `R` (the paper's 10).
     pub goal_reward: f64,
-    /// Safe distance `d` (m): a sonar reading strictly below it counts as too close.
+    /// Safe distance `d` (m): a sonar reading strictly below it counts as too close. The
+    /// paper does not give `d`; the default 0.2 m is the wheels task's sonar split.
     pub safe_distance: f64,
     /// Shaped reward only: the change of distance to the goal (m) that counts as progress.
     pub progress_threshold: f64,

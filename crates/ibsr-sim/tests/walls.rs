@@ -110,7 +110,9 @@ fn full_speed_into_a_wall_never_passes_it() {
             "dt {dt}: crossed the wall: {:?}",
             w.pose()
         );
-        // Diagonally into the south-west corner of the enclosure.
+        // Diagonally into the south-west corner of the enclosure. Regression: with rapier's
+        // default 2 cm contact prediction, this approach at dt = 0.05 s ended 1.55 cm inside
+        // both walls (the contacts were found one sub-step too late).
         drive(
             &maze,
             Pose::new(0.75, 0.75, 225f64.to_radians()),
