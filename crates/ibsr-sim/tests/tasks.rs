@@ -116,6 +116,11 @@ fn grid_moves_reach_the_neighbour_centres_in_free_space() {
         let (nx, _) = task.cells().shape();
         assert_eq!(t.next_state, cell.0 + nx * cell.1);
     }
+    // The trajectory holds the start and the end of every step.
+    let traj = task.trajectory();
+    assert_eq!(traj.len(), moves.len() + 1);
+    assert_eq!(traj[0], [0.75, 0.75]);
+    assert_eq!(*traj.last().unwrap(), task.pose().position());
 }
 
 #[test]
