@@ -221,6 +221,35 @@ impl PyTask {
         render::image_to_numpy(py, image)
     }
 
+    /// The robot's positions since the last reset, a (k, 2) float64 array (metres); the grid
+    /// world keeps none (an empty array).
+    #[getter]
+    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let points: &[[f64; 2]] = match &self.inner {
+            AnyTask::Grid(t) => t.trajectory(),
+            AnyTask::Wheels(t) => t.trajectory(),
+            AnyTask::World { .. } => &[],
+        };
+        let flat: Vec<f64> = points.iter().flatten().copied().collect();
+        crate::convert::table_to_numpy(py, &flat, points.len(), 2)
+    }
+
+    /// What each action does: the move names (E, NE, N, NW, W, SW, S, SE, stay) of the grid
+    /// tasks, the (left, right) wheel speeds in rad/s of the wheels task.
+    #[getter]
+    fn action_names(&self) -> Vec<String> {
+        match &self.inner {
+            AnyTask::Wheels(_) => ibsr_sim::WHEELS_ACTIONS
+                .iter()
+                .map(|(l, r)| format!("wheels({l:+}, {r:+})"))
+                .collect(),
+            _ => ibsr_sim::GRID_ACTION_NAMES
+                .iter()
+                .map(|n| n.to_string())
+                .collect(),
+        }
+    }
+
     /// The scene, or None for a grid world built from text.
     #[getter]
     fn scene(&self) -> Option<PyScene> {
