@@ -381,6 +381,10 @@ impl Agent {
     /// Chooses an action in `state`. `heuristic` holds `I(s'_a)` for every action (required,
     /// finite, by the informed selector; ignored, and may be empty, otherwise). Draws exactly
     /// one number from the agent's RNG.
+    ///
+    /// LRLE sees the steps passed to [`Agent::learn`] so far: for on-policy learners, which
+    /// choose `a'` before learning the step that led to `s'`, its window ends one step before
+    /// the current state.
     pub fn act(&mut self, state: usize, heuristic: &[f64]) -> Result<usize> {
         self.space.check_state(state)?;
         let n = self.n_actions;

@@ -351,3 +351,31 @@ fn invalid_parameters_are_rejected() {
     // A rejected update changed nothing.
     assert_eq!(l.q(), &[0.0; 4]);
 }
+
+/// With nothing to truncate (every state kept, only zero traces zeroed) the truncated mode is
+/// the exact algorithm.
+#[test]
+fn truncation_that_keeps_everything_is_exact() {
+    let mut rng = Rng::new(21);
+    for _ in 0..20 {
+        let (n_states, n_actions) = (1 + rng.below(8), 1 + rng.below(4));
+        let (alpha, gamma, lambda) = (rng.uniform(), rng.uniform(), rng.uniform());
+        let steps = stream(&mut rng, n_states, n_actions, 500);
+        let exact = run_learner(
+            TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, lambda).unwrap(),
+            &steps,
+        );
+        let truncated = run_learner(
+            TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, lambda)
+                .unwrap()
+                .with_trace_mode(TraceMode::Truncated {
+                    max_states: n_states,
+                    min_trace: 0.0,
+                })
+                .unwrap(),
+            &steps,
+        );
+        let scale = exact.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        assert!(max_abs_diff(&exact, &truncated) <= 1e-12 * scale);
+    }
+}
