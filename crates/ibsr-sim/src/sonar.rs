@@ -67,6 +67,16 @@ pub fn cone_reading(
     range: f64,
     targets: &[SonarTarget],
 ) -> f64 {
+    cone_reading_among(apex, axis, half_aperture, range, targets.iter())
+}
+
+fn cone_reading_among<'a>(
+    apex: [f64; 2],
+    axis: f64,
+    half_aperture: f64,
+    range: f64,
+    targets: impl Iterator<Item = &'a SonarTarget>,
+) -> f64 {
     let p = Vector::new(apex[0] as f32, apex[1] as f32);
     let (s, c) = axis.sin_cos();
     let dir = Vector::new(c as f32, s as f32);
@@ -104,17 +114,43 @@ pub fn cone_reading(
     f64::from(best).min(range)
 }
 
+/// Scenes with more colliders than this get a per-ring pre-selection of the nearby ones.
+const PRESELECT_ABOVE: usize = 32;
+
 /// All 16 readings of a robot at `pose` (its own body is never a target).
+///
+/// In scenes with many colliders (ROS maps), the colliders within reach of any cone (range
+/// plus the largest sonar offset from the rotation centre) are selected once per ring, so
+/// each cone only examines those.
 pub fn ring_readings(pose: Pose, targets: &[SonarTarget], out: &mut [f64; N_SONARS]) {
-    for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
+    let cone = |m: &crate::robot::SonarMount, near: &mut dyn Iterator<Item = &SonarTarget>| {
         let apex = pose.transform_point([m.x, m.y]);
-        *reading = cone_reading(
+        cone_reading_among(
             apex,
             pose.theta + m.angle,
             SONAR_APERTURE / 2.0,
             SONAR_RANGE,
-            targets,
-        );
+            near,
+        )
+    };
+    if targets.len() <= PRESELECT_ABOVE {
+        for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
+            *reading = cone(m, &mut targets.iter());
+        }
+        return;
+    }
+    let offset = SONAR_MOUNTS
+        .iter()
+        .map(|m| m.x.hypot(m.y))
+        .fold(0.0, f64::max);
+    let reach = (SONAR_RANGE + offset + 1e-3) as f32;
+    let centre = Vector::new(pose.x as f32, pose.y as f32);
+    let near: Vec<&SonarTarget> = targets
+        .iter()
+        .filter(|t| aabb_distance(&t.aabb, centre) <= reach)
+        .collect();
+    for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
+        *reading = cone(m, &mut near.iter().copied());
     }
 }
 

@@ -257,3 +257,37 @@ proptest! {
         prop_assert!(exact >= lower - 5e-3 * lower.max(0.01) - TOL, "exact {exact} < wide brute force {lower}");
     }
 }
+
+/// Many colliders (as a ROS map gives) take the ring's pre-selection path: it must read
+/// exactly what every cone reads over all colliders.
+#[test]
+fn preselection_in_cluttered_scenes_changes_no_reading() {
+    let mut rng = ibsr_core::Rng::new(11);
+    let mut obstacles = Vec::new();
+    while obstacles.len() < 300 {
+        let o = Obstacle {
+            center: [rng.uniform() * 8.0, rng.uniform() * 8.0],
+            size: [0.05 + rng.uniform() * 0.3, 0.05 + rng.uniform() * 0.3],
+            angle_deg: rng.uniform() * 180.0,
+        };
+        if (o.center[0] - 4.0).hypot(o.center[1] - 4.0) > 0.6 {
+            obstacles.push(o);
+        }
+    }
+    let targets: Vec<SonarTarget> = obstacles.iter().map(SonarTarget::new).collect();
+    for k in 0..20 {
+        let pose = Pose::new(4.0 + 0.01 * f64::from(k), 4.0, 0.3 * f64::from(k));
+        let r = readings(obstacles.clone(), pose);
+        for (i, &reading) in r.iter().enumerate() {
+            let (apex, axis) = sensor(pose, i);
+            let all = cone_reading(apex, axis, HALF, 1.0, &targets);
+            // (1e-5: this test computes the apexes itself, in f64, as the crate does in f64
+            // from its own table; single-precision ray casts amplify last-bit differences.)
+            assert!(
+                (reading - all).abs() < 1e-5,
+                "pose {k}, sensor {i}: {reading} vs {all}"
+            );
+        }
+        assert!(r.iter().any(|&x| x < 1.0), "the clutter is visible");
+    }
+}
