@@ -6,7 +6,7 @@ PIP := $(PYTHON) -m pip
 # Release everywhere: the extension, clippy and the Rust tests share one build of rapier2d.
 CARGO_PROFILE := --release
 
-.PHONY: check parity install lint rust-lint py-lint stubtest rust-test py-test fmt bench
+.PHONY: check parity install lint rust-lint py-lint stubtest typecheck rust-test py-test fmt bench
 
 check: parity install lint rust-test py-test
 
@@ -18,7 +18,7 @@ parity:
 install:
 	$(PIP) install --quiet --disable-pip-version-check --root-user-action=ignore ".[test]"
 
-lint: rust-lint py-lint stubtest
+lint: rust-lint py-lint stubtest typecheck
 
 rust-lint:
 	cargo fmt --all -- --check
@@ -31,6 +31,11 @@ py-lint:
 # The typed stubs must match the compiled module exactly.
 stubtest:
 	$(PYTHON) -m mypy.stubtest ibsr._core --allowlist .ci/stubtest-allowlist.txt
+
+# The package's public layer type-checks against the stubs (the experiment modules are
+# checked by their tests).
+typecheck:
+	$(PYTHON) -m mypy python/ibsr/__init__.py python/ibsr/envs.py
 
 # --workspace includes ibsr-py (a library without Rust tests) so that features unify exactly
 # as in the extension build above: the second build of rapier2d is then a no-op.

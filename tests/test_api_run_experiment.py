@@ -57,6 +57,8 @@ def test_a_run_equals_the_same_training_through_agent_train():
 
 
 def test_agent_params_and_progress():
+    # The callback runs on the Rust worker threads (threads=None: every core), re-acquiring
+    # the GIL each time: had run_experiment kept the GIL, this would deadlock, not pass.
     seen = []
     runs = ibsr.run_experiment(
         "maze4x4",

@@ -10,6 +10,8 @@ import numpy.typing as npt
 _ArrayLike: TypeAlias = npt.ArrayLike
 _FloatArray: TypeAlias = npt.NDArray[np.float64]
 _Frame: TypeAlias = npt.NDArray[np.uint8]
+# Literal names for completion; any str is accepted and validated at run time.
+_GoalMode: TypeAlias = Literal["latch", "restart", "continue"] | str
 
 __all__ = [
     "ActionOutOfRangeError",
@@ -117,7 +119,7 @@ class TrueOnlineSarsa:
         gamma: float = 0.9,
         lam: float = 0.9,
         q0: _ArrayLike | None = None,
-        trace_mode: Literal["exact", "truncated"] = "exact",
+        trace_mode: Literal["exact", "truncated"] | str = "exact",
         max_states: int = 21,
         min_trace: float = 0.01,
     ) -> TrueOnlineSarsa: ...
@@ -193,7 +195,7 @@ class Agent:
         episodes: int = 6,
         steps: int = 3600,
         seed: int = 0,
-        goal_mode: Literal["latch", "restart", "continue"] = "latch",
+        goal_mode: _GoalMode = "latch",
         latch_steps: int = 5,
         record_trajectory: bool = False,
         measure_time: bool = True,
@@ -205,7 +207,7 @@ class Agent:
         episodes: int = 1,
         steps: int = 3600,
         seed: int = 0,
-        policy: Literal["agent", "greedy"] = "agent",
+        policy: Literal["agent", "greedy"] | str = "agent",
     ) -> dict[str, Any]: ...
     @property
     def q(self) -> _FloatArray: ...
@@ -362,7 +364,7 @@ def run_experiment(
     seed: int,
     episodes: int = 6,
     steps: int = 3600,
-    goal_mode: Literal["latch", "restart", "continue"] = "latch",
+    goal_mode: _GoalMode = "latch",
     task_params: dict[str, Any] | None = None,
     threads: int | None = None,
     record_trajectory: bool = True,

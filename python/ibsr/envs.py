@@ -17,13 +17,15 @@ path or an ``ibsr.Scene``) and any field of the task's configuration.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, cast
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
 from ibsr import _core
+
+__all__ = ["ENV_IDS", "EPISODE_STEPS", "NavigationEnv", "register_envs"]
 
 #: (id, scene, task kind) of every registered environment.
 ENV_IDS: tuple[tuple[str, str, str], ...] = (
@@ -73,7 +75,7 @@ class NavigationEnv(gymnasium.Env[int, int]):
     the task's configuration.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (Gymnasium's)
 
     def __init__(
         self,
@@ -89,8 +91,9 @@ class NavigationEnv(gymnasium.Env[int, int]):
             )
         self.task = _core.Task(scene, task, task_params or None)
         self.state_space = self.task.state_space
-        self.observation_space = spaces.Discrete(self.task.n_states)
-        self.action_space = spaces.Discrete(self.task.n_actions)
+        # Discrete spaces hold NumPy integers; this env returns plain ints, as CliffWalking does.
+        self.observation_space = cast("spaces.Space[int]", spaces.Discrete(self.task.n_states))
+        self.action_space = cast("spaces.Space[int]", spaces.Discrete(self.task.n_actions))
         self.render_mode = render_mode
         self._state: int | None = None
 
