@@ -130,6 +130,10 @@ def test_reproduce_unknown_learner_or_scene_fails_clearly(tmp_path):
     assert r.returncode != 0 and "sarsa-x" in r.stderr and "Traceback" not in r.stderr
     r = ibsr("reproduce", "--quick", "--scenes", "nowhere", "--out", str(tmp_path))
     assert r.returncode != 0 and "nowhere" in r.stderr and "Traceback" not in r.stderr
+    r = ibsr("reproduce", "--quick", "--task-param", "rewrd=1", "--out", str(tmp_path))
+    assert r.returncode != 0 and "rewrd" in r.stderr and "Traceback" not in r.stderr
+    # Nothing ran: the errors come before the first run, so no results were written.
+    assert not (tmp_path / "summary.json").exists()
 
 
 def test_sweep_quick_writes_table_and_figures(tmp_path):

@@ -198,3 +198,35 @@ def test_progress_bar_counts_silently_and_draws_on_exit():
         assert buf.getvalue().count("\n") <= 1  # at most the ticker's first line
     assert bar.done == 5
     assert buf.getvalue().rstrip().splitlines()[-1].startswith("[" + "#" * 30 + "] 5/5 runs")
+
+
+def test_progress_bar_callback_is_a_c_function_counting_calls():
+    import io
+    import types
+
+    bar = experiment.ProgressBar(3, stream=io.StringIO())
+    cb = bar.callback()
+    # A builtin (C) callable: the native workers call it holding a lock, and it must not be
+    # able to release the GIL (see the ProgressBar docs).
+    assert isinstance(cb, types.BuiltinMethodType)
+    cb(0)
+    cb(2)
+    bar.advance()
+    assert bar.done == 3
+    cb(1)
+    assert bar.done == 3  # capped at the total
+
+
+def test_task_params_nest_on_dots_and_reject_conflicts():
+    got = experiment.parse_task_params(
+        ["reward.kind=shaped", "reward.goal_reward=5", "move_time_limit=3"]
+    )
+    assert got == {"reward": {"kind": "shaped", "goal_reward": 5}, "move_time_limit": 3}
+    for bad, message in [
+        (["x"], "NAME=VALUE"),
+        (["a..b=1"], "bad task parameter name"),
+        (["a=1", "a=2"], "given twice"),
+        (["a=1", "a.b=2"], "conflicts"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            experiment.parse_task_params(bad)

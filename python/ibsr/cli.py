@@ -26,9 +26,11 @@ __all__ = [
     "main",
 ]
 
-#: Default number of independent runs per scene x learner of ``ibsr reproduce``: chosen so
-#: the whole default experiment takes about a minute on 2 cores (see the README).
-DEFAULT_RUNS = 8
+#: Default number of independent runs per scene x learner of ``ibsr reproduce``, per task:
+#: chosen so the whole default experiment (2 scenes x 3 learners, 6 x 3600 steps per run)
+#: takes about a minute on 2 cores (measured; see the README). The wheels task is far
+#: slower per run: its learners rarely latch at the goal early, so most steps are simulated.
+DEFAULT_RUNS = {"grid": 80, "wheels": 6, "gridworld": 100}
 
 _TASKS = ("grid", "wheels", "gridworld")
 _GOAL_MODES = ("latch", "restart", "continue")
@@ -45,8 +47,13 @@ class ReproduceArgs:
 
     exp_name: str = field(default="reproduce", metadata=_help("name of this experiment"))
     seed: int = field(default=1, metadata=_help("base seed; run i uses a seed derived from it"))
-    runs: int = field(
-        default=DEFAULT_RUNS, metadata=_help("independent seeded runs per scene x learner")
+    runs: int | None = field(
+        default=None,
+        metadata=_help(
+            "independent seeded runs per scene x learner (default: "
+            + ", ".join(f"{n} for {t}" for t, n in DEFAULT_RUNS.items())
+            + "; --quick: 2)"
+        ),
     )
     task: str = field(
         default="grid",
@@ -55,6 +62,15 @@ class ReproduceArgs:
             "the reference framework's 1 s wheel-speed steps; gridworld: the same cells "
             "without physics",
             "choices": _TASKS,
+        },
+    )
+    task_param: list[str] = field(
+        default_factory=list,
+        metadata={
+            "help": "override a field of the task configuration, NAME=VALUE, dots for nested "
+            "fields (e.g. --task-param reward.kind=shaped --task-param move_time_limit=3); "
+            "repeatable",
+            "metavar": "NAME=VALUE",
         },
     )
     episodes: int = field(default=6, metadata=_help("episodes per run (Q carries over)"))
@@ -119,6 +135,15 @@ class SweepArgs:
     task: str = field(
         default="grid", metadata={"help": "grid, wheels or gridworld", "choices": _TASKS}
     )
+    task_param: list[str] = field(
+        default_factory=list,
+        metadata={
+            "help": "override a field of the task configuration, NAME=VALUE, dots for nested "
+            "fields (e.g. --task-param reward.kind=shaped --task-param move_time_limit=3); "
+            "repeatable",
+            "metavar": "NAME=VALUE",
+        },
+    )
     episodes: int = field(default=6, metadata=_help("episodes per run"))
     steps: int = field(default=3600, metadata=_help("steps per episode"))
     goal_mode: str = field(
@@ -167,7 +192,7 @@ def _add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type) -> None
             args = [a for a in typing.get_args(hint) if a is not type(None)]
             if origin is list:
                 kwargs["type"] = args[0]
-                kwargs["action"] = "append" if f.name in ("param", "set") else None
+                kwargs["action"] = "append" if f.name in ("param", "set", "task_param") else None
                 if kwargs["action"] is None:
                     del kwargs["action"]
                     kwargs["nargs"] = "+"

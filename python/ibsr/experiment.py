@@ -500,10 +500,13 @@ class ProgressBar:
     On a terminal it redraws one line in place; otherwise (a log file, CI) it prints a line
     at every tenth of the work so logs stay short.
 
-    ``advance`` is what the Rust worker threads' progress callback calls, so it only counts:
-    it never writes, sleeps or does anything else that could release the GIL while the
-    native side holds a lock around the callback. Drawing happens on the calling thread
-    (``draw``) and, while the bar is used as a context manager, on a small ticker thread.
+    The Rust worker threads report finished runs through :meth:`callback`, which is a
+    bound ``list.append``: a C function that runs no Python bytecode, so it can never give
+    the GIL away half-way. That matters because the native side holds a lock while it calls
+    the progress callback; a Python-level callback can be pre-empted there (CPython switches
+    threads every 5 ms) and let another worker take the GIL and wait on that lock, a
+    deadlock. Drawing happens on the calling thread (``draw``) and, while the bar is used as
+    a context manager, on a small ticker thread.
     """
 
     def __init__(
@@ -519,7 +522,8 @@ class ProgressBar:
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
         self.interval_s = interval_s
-        self.done = 0
+        self._counted = 0
+        self._reported: list[int] = []
         self.note = ""
         self.t0 = time.perf_counter()
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -527,9 +531,18 @@ class ProgressBar:
         self._stop = threading.Event()
         self._ticker: threading.Thread | None = None
 
+    @property
+    def done(self) -> int:
+        """Units of work finished so far (capped at the total)."""
+        return min(self.total, self._counted + len(self._reported))
+
     def advance(self, n: int = 1) -> None:
-        """Count ``n`` more finished units of work (no output: see the class docs)."""
-        self.done = min(self.total, self.done + n)
+        """Count ``n`` more finished units of work (no output until the next draw)."""
+        self._counted += n
+
+    def callback(self) -> Callable[[int], None]:
+        """A progress callback for ``run_experiment``: each call counts one finished run."""
+        return self._reported.append
 
     def __enter__(self) -> ProgressBar:
         self._ticker = threading.Thread(target=self._tick, name="ibsr-progress", daemon=True)
@@ -577,12 +590,17 @@ _QUICK = {"runs": 2, "episodes": 2, "steps": 300}
 
 
 def _resolve_quick(args: Any) -> Any:
-    """Apply ``--quick`` to the options the user did not set explicitly."""
-    if not getattr(args, "quick", False):
-        return args
-    defaults = {f.name: f.default for f in dataclasses.fields(type(args))}
-    changes = {k: v for k, v in _QUICK.items() if getattr(args, k) == defaults.get(k)}
-    return dataclasses.replace(args, **changes)
+    """Apply ``--quick`` to the options the user did not set explicitly, and fill in the
+    per-task default number of runs (``ibsr.cli.DEFAULT_RUNS``) when ``runs`` is None."""
+    from ibsr.cli import DEFAULT_RUNS
+
+    if getattr(args, "quick", False):
+        defaults = {f.name: f.default for f in dataclasses.fields(type(args))}
+        changes = {k: v for k, v in _QUICK.items() if getattr(args, k) == defaults.get(k)}
+        args = dataclasses.replace(args, **changes)
+    if args.runs is None:
+        args = dataclasses.replace(args, runs=DEFAULT_RUNS.get(args.task, 8))
+    return args
 
 
 def _validate_common(args: Any) -> None:
@@ -603,13 +621,6 @@ def _out_dir(args: Any) -> tuple[str, Path]:
     out = Path(args.out) if args.out else default_out(name)
     out.mkdir(parents=True, exist_ok=True)
     return name, out
-
-
-def _progress_callback(bar: ProgressBar) -> Callable[[int], None]:
-    def on_run_done(_run_index: int) -> None:
-        bar.advance()
-
-    return on_run_done
 
 
 @dataclass
@@ -649,6 +660,8 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
         raise ValueError("--learners needs at least one learner")
     # Fail on a typo in a second, before any run: resolving checks names and files.
     learner_configs = {lr: learner_config(lr) for lr in args.learners}
+    task_params = parse_task_params(args.task_param)
+    resolved_task = task_config(args.task, task_params)
     for scene in args.scenes:
         load_scene(scene)
     name, out = _out_dir(args)
@@ -678,9 +691,10 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
                     episodes=args.episodes,
                     steps=args.steps,
                     goal_mode=args.goal_mode,
+                    task_params=task_params,
                     threads=args.threads,
                     record_trajectory=not args.no_trajectory,
-                    progress=_progress_callback(bar),
+                    progress=bar.callback(),
                     n_resamples=args.bootstrap,
                 )
             )
@@ -714,7 +728,8 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
             "run_seeds": "run i of every cell: derived in Rust from (seed, i)",
             "learners": learner_configs,
             "task": args.task,
-            "task_params": task_config(args.task),
+            "task_params": task_params,
+            "task_config": resolved_task,
             "metric_definitions": "see ibsr.experiment module documentation",
         },
         "environment": environment_info(),
@@ -906,6 +921,8 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
     # after an hour: building the learner's configuration checks names and values in Rust.
     for combo in combos:
         learner_config(args.learner, combo, strict=True)
+    task_params = parse_task_params(args.task_param)
+    resolved_task = task_config(args.task, task_params)
     for scene in args.scenes:
         load_scene(scene)
     name, out = _out_dir(args)
@@ -931,9 +948,10 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
                     episodes=args.episodes,
                     steps=args.steps,
                     goal_mode=args.goal_mode,
+                    task_params=task_params,
                     threads=args.threads,
                     record_trajectory=False,
-                    progress=_progress_callback(bar),
+                    progress=bar.callback(),
                     n_resamples=args.bootstrap,
                 )
                 row = {"scene": scene, "learner": args.learner, "params": combo}
@@ -982,7 +1000,9 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
                     "arguments": dataclasses.asdict(args),
                     "seed": seed,
                     "learner": learner_config(args.learner),
-                    "task_params": task_config(args.task),
+                    "task": args.task,
+                    "task_params": task_params,
+                    "task_config": resolved_task,
                 },
                 "environment": environment_info(),
                 "wall_time_s": run_wall,
@@ -1030,9 +1050,43 @@ def learner_config(
     return dict(agent.config)
 
 
-def task_config(task: str, params: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The task and its parameter overrides, as recorded in the results (empty = defaults)."""
-    return {"task": task, "overrides": dict(params or {})}
+def task_config(
+    task: str, params: Mapping[str, Any] | None = None, scene: str = "maze4x4"
+) -> dict[str, Any]:
+    """The task's full configuration (defaults + ``params``) as Rust resolves it.
+
+    Building the task validates ``params`` (an unknown field or bad value raises an
+    ``ibsr.IbsrError`` naming it). The configuration does not depend on the scene.
+    """
+    import ibsr
+
+    return dict(ibsr._core.Task(scene, task, dict(params) if params else None).config)
+
+
+def parse_task_params(specs: Sequence[str]) -> dict[str, Any]:
+    """``["reward.kind=shaped", "move_time_limit=3"]`` → nested overrides of the task config.
+
+    Dots address nested tables (``reward.kind`` sets ``{"reward": {"kind": ...}}``); values
+    are parsed as in :func:`parse_value`.
+    """
+    out: dict[str, Any] = {}
+    for spec in specs:
+        name, sep, value = spec.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"bad task parameter {spec!r}: expected NAME=VALUE")
+        keys = [k.strip() for k in name.split(".")]
+        if any(not k for k in keys):
+            raise ValueError(f"bad task parameter name {name!r}")
+        node = out
+        for k in keys[:-1]:
+            child = node.setdefault(k, {})
+            if not isinstance(child, dict):
+                raise ValueError(f"task parameter {name!r} conflicts with another one")
+            node = child
+        if keys[-1] in node:
+            raise ValueError(f"task parameter {name!r} given twice")
+        node[keys[-1]] = parse_value(value)
+    return out
 
 
 def load_scene(scene: str) -> Any:
