@@ -451,3 +451,16 @@ fn train_config_json_and_validation() {
         })
     ));
 }
+
+/// Regression: an agent configured with a huge LRLE window panicked while being built.
+#[test]
+fn issue_agent_with_huge_lrle_window_panicked() {
+    let config = AgentConfig::tosl_qbiassr()
+        .with_overrides_json(r#"{"lrle_window": 18446744073709551615}"#)
+        .unwrap();
+    let mut env = cup();
+    let mut agent = Agent::new(&config, env.state_space(), env.n_actions(), 3).unwrap();
+    let record = train(&mut env, &mut agent, &short(1, 50), 3).unwrap();
+    assert_eq!(record.rewards.len(), 50);
+    assert_eq!(agent.temperature(), config.temperature);
+}

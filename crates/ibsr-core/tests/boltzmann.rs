@@ -195,3 +195,18 @@ fn annealing_sequence() {
     assert!(Annealing::new(1.0, 0.1, 1.5).is_err());
     assert!(Annealing::new(f64::NAN, 0.1, 0.1).is_err());
 }
+
+/// Regression: `Lrle::new` preallocated its whole window, so a large (user-given, e.g. from a
+/// JSON override or a saved agent) `lrle_window` panicked with "capacity overflow" or aborted
+/// on allocation instead of working. A window longer than any run simply never fills.
+#[test]
+fn issue_lrle_huge_window_panicked() {
+    let mut l = Lrle::new(usize::MAX, 1.0).unwrap();
+    for _ in 0..100 {
+        l.record(3, -1.0).unwrap();
+        assert_eq!(l.temperature_for(3), 1.0); // the window never fills: T stays T0
+    }
+    let mut l = Lrle::new(1 << 40, 2.0).unwrap();
+    l.record(0, 0.0).unwrap();
+    assert_eq!(l.temperature_for(0), 2.0);
+}

@@ -10,6 +10,10 @@ use crate::error::{Error, Result, check_non_negative};
 /// The highest temperature LRLE raises to.
 pub const LRLE_MAX_TEMPERATURE: f64 = 50.0;
 
+/// Window slots reserved when an [`Lrle`] is built (the automatic window is at most
+/// `n_states / 4`; longer windows grow as steps are recorded).
+const PREALLOCATED_WINDOW: usize = 4096;
+
 /// Low-reward-loop evasion.
 ///
 /// Keeps the last `L` steps (state in which the action was taken, reward). Before each
@@ -85,7 +89,9 @@ impl Lrle {
             window,
             t0,
             temperature: t0,
-            history: VecDeque::with_capacity(window),
+            // The window is user-given and may exceed any run: grow on demand beyond a
+            // modest preallocation instead of reserving `window` slots up front.
+            history: VecDeque::with_capacity(window.min(PREALLOCATED_WINDOW)),
             counts: HashMap::default(),
         })
     }
