@@ -29,7 +29,8 @@ pub const MOVE_NAMES: [&str; 9] = ["E", "NE", "N", "NW", "W", "SW", "S", "SE", "
 ///   and counts as a collision; so does a diagonal move whose two orthogonal neighbours are not
 ///   both free (no squeezing past a wall corner).
 /// - Reward (the paper's Eq. 6 without sonars, R = 10 by default): `+R` on a step that ends on
-///   the goal cell (`terminated`), `−R` on a collision, 0 otherwise.
+///   the goal cell (`terminated`, even if the move was blocked there), otherwise `−R` on a
+///   collision, 0 otherwise.
 /// - Heuristic `I(s'_a)`: Euclidean distance, in metres, from the centre of the neighbour cell
 ///   of move `a` (whether or not it is free: the learner does not know the walls) to the centre
 ///   of the goal cell.
@@ -251,10 +252,13 @@ impl Env for GridWorld {
             self.cell = [(x + dx) as usize, (y + dy) as usize];
         }
         let at_goal = self.cell == self.goal;
-        let reward = if blocked {
-            -self.reward
-        } else if at_goal {
+        // The goal comes first (as in the paper's Eq. 6 and the reference framework): a
+        // blocked move made on the goal cell still ends there, and the goal latch logs the
+        // rest of the episode at this step's reward, which must then be +R.
+        let reward = if at_goal {
             self.reward
+        } else if blocked {
+            -self.reward
         } else {
             0.0
         };

@@ -464,3 +464,42 @@ fn issue_agent_with_huge_lrle_window_panicked() {
     assert_eq!(record.rewards.len(), 50);
     assert_eq!(agent.temperature(), config.temperature);
 }
+
+/// Regression: in the grid world a blocked move made while standing on the goal cell paid
+/// −R although the step still ended at the goal (`terminated`); the goal latch then logged the
+/// rest of the episode at −R instead of +R (DESIGN.md §7). The goal reward takes precedence,
+/// as in the simulator's rewards and the reference framework.
+#[test]
+fn issue_bump_at_goal_paid_minus_r_and_latched_it() {
+    // The goal is in a corridor's end: from it, every move but W and stay is blocked.
+    let mut env = GridWorld::parse("S..G").unwrap();
+    env.reset(0).unwrap();
+    for _ in 0..3 {
+        env.step(0).unwrap(); // E
+    }
+    assert_eq!(env.cell(), env.goal());
+    let t = env.step(0).unwrap(); // E into the boundary, still on the goal
+    assert!(t.collision && t.terminated);
+    assert_eq!(t.reward, 10.0);
+    // Latched episodes are logged at +R, whatever the last goal step did.
+    for seed in 0..30 {
+        let mut env = GridWorld::parse("S..G").unwrap();
+        let mut agent = Agent::new(
+            &AgentConfig::q_sr(),
+            env.state_space(),
+            env.n_actions(),
+            seed,
+        )
+        .unwrap();
+        let rec = train(&mut env, &mut agent, &short(2, 200), seed).unwrap();
+        for (e, st) in rec.episode_stats.iter().enumerate() {
+            if st.learning_steps < 200 {
+                let latched = &rec.episode_rewards(e)[st.learning_steps..];
+                assert!(
+                    latched.iter().all(|&r| r == 10.0),
+                    "seed {seed}: {latched:?}"
+                );
+            }
+        }
+    }
+}
