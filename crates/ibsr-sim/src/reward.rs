@@ -13,7 +13,8 @@ pub enum RewardKind {
     /// safe distance `d`; `−R` when more than one does; `0` otherwise.
     #[default]
     Paper,
-    /// The reference framework's shaped reward: `+R` at the goal; otherwise
+    /// The reference framework's shaped reward: `+R` at the goal; `−R` / `−0.2R` when more
+    /// than one / exactly one sonar reads inside `d` (as in Eq. 6); otherwise
     /// `+min(5, round(1 + 4/g))` when the step brought the robot more than
     /// `progress_threshold` closer to the goal (`g` = the remaining distance in metres), `−1`
     /// when it moved more than that away, `−0.1` otherwise.
@@ -79,12 +80,15 @@ impl RewardConfig {
         if at_goal {
             return r;
         }
+        // Both schemes pay Eq. 6's sensor penalties; they differ only in what a step with
+        // every sensor clear is worth.
+        match count_within(readings, self.safe_distance) {
+            0 => {}
+            1 => return -0.2 * r,
+            _ => return -r,
+        }
         match self.kind {
-            RewardKind::Paper => match count_within(readings, self.safe_distance) {
-                0 => 0.0,
-                1 => -0.2 * r,
-                _ => -r,
-            },
+            RewardKind::Paper => 0.0,
             RewardKind::Shaped => {
                 let progress = previous_distance - distance;
                 if progress > self.progress_threshold {

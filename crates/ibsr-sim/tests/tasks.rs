@@ -258,6 +258,33 @@ fn paper_and_shaped_rewards() {
     assert_eq!(shaped.reward(true, &clear, 2.0, 0.1), 10.0);
 }
 
+/// Regression: the shaped reward dropped the collision penalties. The reference framework
+/// (DESIGN.md §6) keeps Eq. 6's `−R` (more than one sensor inside `d`) and `−0.2R` (exactly
+/// one) and only replaces its `0` by the progress terms; the goal still comes first.
+#[test]
+fn issue_shaped_reward_ignored_collisions() {
+    let shaped = RewardConfig {
+        kind: RewardKind::Shaped,
+        ..RewardConfig::default()
+    };
+    let mut one = [1.0; 16];
+    one[4] = 0.1;
+    let mut two = one;
+    two[12] = 0.05;
+    for (before, after) in [(2.0, 1.0), (2.0, 3.0), (2.0, 2.0)] {
+        // Approaching, retreating or standing: the sensors decide first.
+        assert_eq!(shaped.reward(false, &one, before, after), -2.0);
+        assert_eq!(shaped.reward(false, &two, before, after), -10.0);
+        assert_eq!(shaped.reward(true, &two, before, after), 10.0);
+    }
+    let r20 = RewardConfig {
+        goal_reward: 20.0,
+        ..shaped
+    };
+    assert_eq!(r20.reward(false, &one, 2.0, 1.0), -4.0);
+    assert_eq!(r20.reward(false, &two, 2.0, 1.0), -20.0);
+}
+
 #[test]
 fn reaching_the_goal_terminates_and_stays_rewarded() {
     // A goal radius covering the start's eastern neighbour.
