@@ -160,8 +160,11 @@ pub fn front_groups(readings: &[f64; N_SONARS]) -> [f64; 3] {
 }
 
 /// The heading sector of `theta` among `n` equal sectors, sector 0 centred on east, counted
-/// counter-clockwise.
+/// counter-clockwise (`n` of 0 or 1: a single sector, 0; a NaN heading reads as sector 0).
 pub fn heading_sector(theta: f64, n: usize) -> usize {
+    if n <= 1 {
+        return 0;
+    }
     let width = std::f64::consts::TAU / n as f64;
     let k = ((theta + width / 2.0).rem_euclid(std::f64::consts::TAU) / width).floor() as usize;
     k.min(n - 1)

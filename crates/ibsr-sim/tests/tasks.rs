@@ -391,3 +391,20 @@ fn bad_actions_are_typed_errors() {
         );
     }
 }
+
+/// Regression: the public `heading_sector` panicked (`n - 1` underflow) when asked for zero
+/// sectors. Zero or one sector means a single sector, 0; otherwise sector 0 is centred on
+/// east and sectors count counter-clockwise.
+#[test]
+fn issue_heading_sector_with_zero_sectors_panicked() {
+    use ibsr_sim::heading_sector;
+    for theta in [0.0, 1.0, -3.0, 100.0, f64::NAN] {
+        assert_eq!(heading_sector(theta, 0), 0);
+        assert_eq!(heading_sector(theta, 1), 0);
+    }
+    let deg = |d: f64| d.to_radians();
+    assert_eq!(heading_sector(deg(44.0), 4), 0);
+    assert_eq!(heading_sector(deg(46.0), 4), 1);
+    assert_eq!(heading_sector(deg(-46.0), 4), 3);
+    assert_eq!(heading_sector(deg(180.0), 8), 4);
+}
