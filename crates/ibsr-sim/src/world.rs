@@ -28,6 +28,10 @@ use crate::sonar::{self, SonarTarget};
 /// How close (m) the body must come to a wall to count as touching it.
 pub const CONTACT_DISTANCE: f64 = 0.005;
 
+/// The largest rotation (rad) one rapier step is asked for: rapier clamps the angular
+/// velocity so that a step turns at most π/4 (≈ 0.785); this stays clear of it.
+const MAX_ROTATION_PER_STEP: f64 = 0.75;
+
 /// Physics parameters.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -195,17 +199,48 @@ impl World {
 
     /// Advances one sub-step with the wheels turning at `wheels` (clipped to the Pioneer's
     /// limit). Returns whether the body touches a wall after the step.
+    ///
+    /// Rapier caps a body's rotation at π/4 per physics step. When the commanded turn over
+    /// `dt` would exceed that (fast spins with long sub-steps), the sub-step is run as several
+    /// equal rapier steps, so the robot still follows the differential-drive arc; at the
+    /// default sub-steps a single rapier step is always enough.
     pub fn step(&mut self, wheels: WheelSpeeds) -> bool {
         let wheels = wheels.clamped();
         self.wheels = wheels;
         let (v, omega) = wheels.body_velocity();
+        let n = self.solver_iterations as f64;
+        // The rotation one rapier step of length h asks for is n·tan(|ω|h/n) (see
+        // `rapier_step`); keep it below MAX_ROTATION_PER_STEP.
+        let max_turn = n * (MAX_ROTATION_PER_STEP / n).atan();
+        let parts = ((omega.abs() * self.dt / max_turn).ceil() as usize).max(1);
+        let mut touched = false;
+        if parts == 1 {
+            self.rapier_step(v, omega, self.dt);
+        } else {
+            let h = self.dt / parts as f64;
+            self.physics.integration_parameters.dt = h as f32;
+            for k in 0..parts {
+                self.rapier_step(v, omega, h);
+                if k + 1 < parts {
+                    touched |= self.in_contact();
+                }
+            }
+            self.physics.integration_parameters.dt = self.dt as f32;
+        }
+        self.time += self.dt;
+        touched | self.in_contact()
+    }
+
+    /// One rapier step of length `h` (the integration parameters' `dt`) at body velocities
+    /// `(v, ω)`.
+    fn rapier_step(&mut self, v: f64, omega: f64, h: f64) {
         let body = &mut self.physics.bodies[self.robot];
         let theta = f64::from(body.rotation().angle());
         // Rapier moves the body along a straight chord per sub-step. Aim the chord at where
-        // the exact unicycle solution ends after `dt` (heading θ + ωdt/2, length
-        // v·dt·sinc(ωdt/2)), so that with constant wheel speeds every sub-step lands on the
+        // the exact unicycle solution ends after `h` (heading θ + ωh/2, length
+        // v·h·sinc(ωh/2)), so that with constant wheel speeds every sub-step lands on the
         // analytic arc instead of spiralling outwards as explicit Euler would.
-        let half_turn = omega * self.dt / 2.0;
+        let half_turn = omega * h / 2.0;
         let chord = if half_turn.abs() < 1e-9 {
             1.0
         } else {
@@ -217,14 +252,12 @@ impl World {
             true,
         );
         // Rapier's solver sub-steps (one per solver iteration) each turn the body by
-        // atan(ω·dt/n) (a linearised rotation, renormalised). Ask for tan(ω_true·dt/n)·n/dt
-        // so that the heading advances by exactly ω_true·dt.
+        // atan(ω·h/n) (a linearised rotation, renormalised). Ask for tan(ω_true·h/n)·n/h
+        // so that the heading advances by exactly ω_true·h.
         let n = self.solver_iterations as f64;
-        let angvel = (omega * self.dt / n).tan() * n / self.dt;
+        let angvel = (omega * h / n).tan() * n / h;
         body.set_angvel(angvel as f32, true);
         self.physics.step();
-        self.time += self.dt;
-        self.in_contact()
     }
 
     /// Whether the robot's body touches a wall: lies within [`CONTACT_DISTANCE`] of it (or,

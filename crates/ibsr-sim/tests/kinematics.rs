@@ -111,3 +111,43 @@ fn wheel_speeds_are_clipped_to_the_pioneer_limit() {
     assert_eq!(world.wheels().left, 0.0);
     assert!(world.pose().x.is_finite());
 }
+
+/// Regression: rapier caps a body's rotation at π/4 per physics step, so with sub-steps that
+/// the configuration allows (up to 1 s) a fast turn was silently cut (heading 0.78 rad instead
+/// of 1.45 after one 0.2 s sub-step at full spin) or even reversed (the tan correction wrapped
+/// past π/2). Every allowed sub-step must follow the analytic arc.
+#[test]
+fn issue_fast_turns_with_long_sub_steps_lost_their_heading() {
+    for &(wl, wr) in &[(-12.3, 12.3), (12.3, -12.3), (2.0, 12.3), (-3.0, 3.0)] {
+        for &dt in &[0.2, 0.25, 0.5, 1.0] {
+            for &iterations in &[1, 4] {
+                let start = Pose::new(20.0, 20.0, 0.4);
+                let scene = common::open_scene(40.0, vec![], (20.0, 20.0, 0.0));
+                let config = PhysicsConfig {
+                    dt,
+                    solver_iterations: iterations,
+                };
+                let mut world = World::with_robot_at(&scene, &config, start).unwrap();
+                let wheels = WheelSpeeds::new(wl, wr);
+                let mut expected = start;
+                for k in 1..=(2.0 / dt) as usize {
+                    world.step(wheels);
+                    expected = integrate(expected, wheels, dt);
+                    let p = world.pose();
+                    let what = format!("wheels ({wl}, {wr}), dt {dt}, {iterations} its, step {k}");
+                    assert!(
+                        ibsr_sim::pose::wrap_angle(p.theta - expected.theta).abs() < 1e-3,
+                        "{what}: heading {} vs {}",
+                        p.theta,
+                        expected.theta
+                    );
+                    assert!(
+                        (p.x - expected.x).hypot(p.y - expected.y) < 2.0 * TOL,
+                        "{what}: {p:?} vs {expected:?}"
+                    );
+                }
+                assert!((world.time() - 2.0).abs() < 1e-9);
+            }
+        }
+    }
+}

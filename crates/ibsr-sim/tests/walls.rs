@@ -159,6 +159,34 @@ fn spinning_and_arcing_against_walls_never_penetrates() {
     }
 }
 
+/// Fast turns run as several rapier steps when a sub-step is long (see
+/// `kinematics::issue_fast_turns_with_long_sub_steps_lost_their_heading`); they must still
+/// never push the body into a wall.
+#[test]
+fn fast_turns_with_long_sub_steps_never_penetrate() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    let cases = [
+        WheelSpeeds::new(MAX_WHEEL_SPEED, -MAX_WHEEL_SPEED),
+        WheelSpeeds::new(6.0, MAX_WHEEL_SPEED),
+        WheelSpeeds::new(-MAX_WHEEL_SPEED, -10.0),
+    ];
+    for dt in [0.25, 0.5] {
+        for wheels in cases {
+            let config = PhysicsConfig {
+                dt,
+                ..PhysicsConfig::default()
+            };
+            // Just below the long wall, closer than the turning radius.
+            let start = Pose::new(1.0, 1.35, 0.4);
+            let mut world = World::with_robot_at(&maze, &config, start).unwrap();
+            for _ in 0..(20.0 / dt) as usize {
+                world.step(wheels);
+                assert_clear(&maze, world.pose(), &format!("{wheels:?} dt {dt}"));
+            }
+        }
+    }
+}
+
 #[test]
 fn a_thin_wall_stops_a_fast_robot_with_large_sub_steps() {
     // A 2 cm wall; at full speed a 0.25 s sub-step moves 0.3 m, far more than its thickness.
