@@ -128,3 +128,21 @@ pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<f64> {
         ))
     }
 }
+
+/// The most physics sub-steps one task step may take: a duration that needs more is rejected
+/// rather than run (a step that long would hang the caller for minutes).
+pub(crate) const MAX_SUBSTEPS_PER_STEP: f64 = 1e6;
+
+/// Checks that `duration` (s, already checked finite and non-negative) spans at most
+/// [`MAX_SUBSTEPS_PER_STEP`] physics sub-steps of `dt` (s, already validated).
+pub(crate) fn check_substeps(name: &str, duration: f64, dt: f64) -> Result<f64> {
+    if duration / dt <= MAX_SUBSTEPS_PER_STEP {
+        Ok(duration)
+    } else {
+        Err(SimError::invalid(
+            name,
+            duration,
+            format!("must span at most {MAX_SUBSTEPS_PER_STEP} physics sub-steps of {dt} s"),
+        ))
+    }
+}

@@ -5,7 +5,7 @@ use ibsr_core::{Discretiser, Env, StateSpace, Transition};
 use serde::{Deserialize, Serialize};
 
 use crate::cells::{CellGrid, MOVES};
-use crate::error::{Result, SimError, check_positive};
+use crate::error::{Result, SimError, check_positive, check_substeps};
 use crate::nav::{Navigation, front_groups, heading_sector};
 use crate::pose::{Pose, wrap_angle};
 use crate::reward::RewardConfig;
@@ -111,6 +111,11 @@ impl GridTaskConfig {
         check_positive("heading_gain", self.heading_gain)?;
         check_positive("speed_gain", self.speed_gain)?;
         check_positive("stall_time", self.stall_time)?;
+        self.physics.validate()?;
+        let dt = self.physics.dt;
+        check_substeps("move_time_limit", self.move_time_limit, dt)?;
+        check_substeps("stay_duration", self.stay_duration, dt)?;
+        check_substeps("stall_time", self.stall_time, dt)?;
         if self.heading_sectors == 1 || self.heading_sectors > 360 {
             return Err(SimError::invalid(
                 "heading_sectors",

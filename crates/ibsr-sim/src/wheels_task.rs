@@ -3,7 +3,7 @@
 use ibsr_core::{Discretiser, Env, StateSpace, Transition};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError, check_positive};
+use crate::error::{Result, SimError, check_positive, check_substeps};
 use crate::nav::{Navigation, front_groups, heading_sector};
 use crate::pose::Pose;
 use crate::reward::RewardConfig;
@@ -85,6 +85,8 @@ impl WheelsTaskConfig {
     /// Checks every parameter.
     pub fn validate(&self) -> Result<()> {
         check_positive("step_duration", self.step_duration)?;
+        self.physics.validate()?;
+        check_substeps("step_duration", self.step_duration, self.physics.dt)?;
         for (name, v) in [
             ("x_levels", self.x_levels),
             ("y_levels", self.y_levels),

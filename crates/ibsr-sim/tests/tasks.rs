@@ -408,3 +408,38 @@ fn issue_heading_sector_with_zero_sectors_panicked() {
     assert_eq!(heading_sector(deg(-46.0), 4), 3);
     assert_eq!(heading_sector(deg(180.0), 8), 4);
 }
+
+/// Regression: durations were only checked to be positive, so a finite but huge one
+/// (`step_duration`, `stay_duration`, `move_time_limit` of 1e12 s) was accepted and a single
+/// step then ran ~10^13 physics sub-steps: the task hung instead of rejecting the value.
+#[test]
+fn issue_huge_step_durations_hung_instead_of_being_rejected() {
+    let named = |e: SimError, name: &str| match e {
+        SimError::InvalidParameter { name: n, .. } => assert_eq!(n, name),
+        other => panic!("{name}: {other}"),
+    };
+    let wheels = WheelsTaskConfig {
+        step_duration: 1e12,
+        ..WheelsTaskConfig::default()
+    };
+    named(
+        WheelsTask::new(maze(), wheels).unwrap_err(),
+        "step_duration",
+    );
+    for (json, name) in [
+        (r#"{"stay_duration": 1e12}"#, "stay_duration"),
+        (r#"{"move_time_limit": 1e12}"#, "move_time_limit"),
+        (r#"{"stall_time": 1e12}"#, "stall_time"),
+    ] {
+        let cfg = GridTaskConfig::from_json(json).unwrap();
+        named(GridTask::new(maze(), cfg).unwrap_err(), name);
+    }
+    // Long but sensible durations stay allowed.
+    let wheels = WheelsTaskConfig {
+        step_duration: 60.0,
+        ..WheelsTaskConfig::default()
+    };
+    assert!(WheelsTask::new(maze(), wheels).is_ok());
+    let cfg = GridTaskConfig::from_json(r#"{"stay_duration": 30.0, "move_time_limit": 60.0}"#);
+    assert!(GridTask::new(maze(), cfg.unwrap()).is_ok());
+}
