@@ -139,7 +139,7 @@ def test_reproduce_unknown_learner_or_scene_fails_clearly(tmp_path):
 def test_sweep_quick_writes_table_and_figures(tmp_path):
     r = ibsr(
         "sweep", "--quick", *TASK, "--scenes", "maze4x4", "--param", "heuristic_weight=0,5",
-        "--param", "selection=sample,argmax", "--out", str(tmp_path),
+        "--param", "selection=sample,argmax", "--set", "lambda=0.5", "--out", str(tmp_path),
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
@@ -150,8 +150,13 @@ def test_sweep_quick_writes_table_and_figures(tmp_path):
     for row in rows:
         lo, m, hi = (float(row[f"mean_average_reward_{k}"]) for k in ("ci95_lo", "mean", "ci95_hi"))
         assert lo <= m <= hi
+    assert all(row["lambda"] == "0.5" for row in rows)
     data = json.loads((tmp_path / "sweep.json").read_text())
     assert len(data["rows"]) == 4
+    assert data["config"]["learner"]["lambda"] == 0.5
+    assert {r["params"]["heuristic_weight"] for r in data["rows"]} == {0, 5}
+    runs = list(csv.DictReader((tmp_path / "sweep_episodes.csv").open()))
+    assert len(runs) == 4 * 2 * 2  # combinations x runs x episodes (--quick)
     read_png(tmp_path / "sensitivity_heuristic_weight.png")
     read_png(tmp_path / "sensitivity_selection.png")
 
@@ -173,3 +178,24 @@ def test_scenes_lists_and_draws(tmp_path):
     assert r.returncode == 0
     for scene in SCENES:
         read_png(tmp_path / f"scene_{scene}.png")
+
+
+def test_reproduce_on_a_scene_file_labels_it_by_its_stem(tmp_path):
+    import ibsr as pkg
+
+    scene_file = tmp_path / "office.toml"
+    scene_file.write_text(pkg.Scene.builtin("maze4x4").to_toml())
+    out = tmp_path / "out"
+    r = ibsr(
+        "reproduce", "--quick", "--scenes", str(scene_file), "--learners", "tosl-ibsr",
+        "--runs", "3", "--out", str(out),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["results"]) == ["office"]
+    # --runs given explicitly wins over --quick's 2 runs; --quick still shortens the rest.
+    s = summary["results"]["office"]["tosl-ibsr"]
+    assert (s["n_runs"], s["episodes"], s["steps_per_episode"]) == (3, 2, 300)
+    assert len(s["run_seeds"]) == 3 and len(set(s["run_seeds"])) == 3
+    assert summary["config"]["arguments"]["scenes"] == [str(scene_file)]
+    read_png(out / "fig_trajectory_office.png")

@@ -335,7 +335,7 @@ def run_cell(
     wall = time.perf_counter() - t0
     arrays = stack_runs(records)
     cell = CellResult(
-        scene=scene,
+        scene=scene_label(scene),
         task=task,
         learner=learner,
         params=dict(params or {}),
@@ -614,6 +614,20 @@ def _validate_common(args: Any) -> None:
         raise ValueError("--scenes needs at least one scene")
 
 
+def _check_scenes(scenes: Sequence[str]) -> None:
+    """Every scene loads, and no two share a label (a builtin name or a file's stem)."""
+    labels: dict[str, str] = {}
+    for scene in scenes:
+        load_scene(scene)
+        label = scene_label(scene)
+        if label in labels:
+            raise ValueError(
+                f"scenes {labels[label]!r} and {scene!r} would both be called {label!r} in the "
+                "results; rename one of the files"
+            )
+        labels[label] = scene
+
+
 def _out_dir(args: Any) -> tuple[str, Path]:
     from ibsr.cli import default_out, run_name
 
@@ -662,8 +676,7 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
     learner_configs = {lr: learner_config(lr) for lr in args.learners}
     task_params = parse_task_params(args.task_param)
     resolved_task = task_config(args.task, task_params)
-    for scene in args.scenes:
-        load_scene(scene)
+    _check_scenes(args.scenes)
     name, out = _out_dir(args)
 
     # ---- seeding --------------------------------------------------------------------------
@@ -743,11 +756,9 @@ def reproduce(args: Any, *, stream: Any = None) -> ReproduceResult:
     print(table, file=stream, end="")
     traps = [c for c in cells if "trap_events_total" in c.summary]
     if traps:
-        print(
-            "stay/argmax trap events: "
-            + ", ".join(f"{c.scene}/{c.learner} {c.summary['trap_events_total']}" for c in traps),
-            file=stream,
-        )
+        hits = [c for c in traps if c.summary["trap_events_total"] > 0]
+        listing = ", ".join(f"{c.scene}/{c.learner} {c.summary['trap_events_total']}" for c in hits)
+        print(f"stay/argmax traps detected: {listing or 'none'}", file=stream)
     print(
         f"{len(cells) * args.runs} runs in {run_wall:.1f} s; results in {out}",
         file=stream,
@@ -782,7 +793,8 @@ def _reproduce_figures(
 ) -> list[Path]:
     files: list[Path] = []
     task = args.task
-    for scene in args.scenes:
+    for spec in args.scenes:
+        scene = scene_label(spec)
         members = [(c, b) for c, b in zip(cells, bands, strict=True) if c.scene == scene]
         s = _slug(scene)
         files.append(
@@ -818,7 +830,7 @@ def _reproduce_figures(
         if trajectories:
             files.append(
                 plots.plot_trajectories(
-                    scene_geometry(scene, task),
+                    scene_geometry(spec, task),
                     trajectories,
                     out / f"fig_trajectory_{s}.png",
                     title=f"{scene}: last episode of each learner's best run",
@@ -923,8 +935,7 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
         learner_config(args.learner, combo, strict=True)
     task_params = parse_task_params(args.task_param)
     resolved_task = task_config(args.task, task_params)
-    for scene in args.scenes:
-        load_scene(scene)
+    _check_scenes(args.scenes)
     name, out = _out_dir(args)
 
     # ---- seeding: as in reproduce(), every combination shares the base seed (paired runs).
@@ -954,11 +965,11 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
                     progress=bar.callback(),
                     n_resamples=args.bootstrap,
                 )
-                row = {"scene": scene, "learner": args.learner, "params": combo}
+                row = {"scene": cell.scene, "learner": args.learner, "params": combo}
                 row.update({m: cell.summary[m] for m in SWEEP_METRICS if m in cell.summary})
                 row["n_runs"] = args.runs
                 rows.append(row)
-                labels = {"scene": scene, "learner": args.learner, **combo}
+                labels = {"scene": cell.scene, "learner": args.learner, **combo}
                 episode_rows.extend(episodes_rows(cell.arrays, labels))
     run_wall = time.perf_counter() - t0
 
@@ -999,7 +1010,10 @@ def sweep(args: Any, *, stream: Any = None) -> SweepResult:
                 "config": {
                     "arguments": dataclasses.asdict(args),
                     "seed": seed,
-                    "learner": learner_config(args.learner),
+                    # The preset with the fixed (--set) parameters; rows add the swept ones.
+                    "learner": learner_config(
+                        args.learner, {k: v[0] for k, v in map(parse_param_spec, args.set)}
+                    ),
                     "task": args.task,
                     "task_params": task_params,
                     "task_config": resolved_task,
@@ -1087,6 +1101,17 @@ def parse_task_params(specs: Sequence[str]) -> dict[str, Any]:
             raise ValueError(f"task parameter {name!r} given twice")
         node[keys[-1]] = parse_value(value)
     return out
+
+
+def scene_label(scene: str) -> str:
+    """How a scene is named in tables, JSON keys and file names: a builtin's name, or a
+    scene file's stem (``scenes/office.toml`` -> ``office``); the full path stays in the
+    recorded configuration."""
+    import ibsr
+
+    if scene in ibsr.Scene.builtin_names():
+        return scene
+    return Path(scene).stem
 
 
 def load_scene(scene: str) -> Any:
