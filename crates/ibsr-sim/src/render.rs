@@ -267,6 +267,10 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
     };
     // Keep the image within MAX_PIXELS whatever the scene and scale asked for.
     let ppm = ppm.min((MAX_PIXELS as f64 / (scene.width * scene.height)).sqrt());
+    // ... and each side within it too (an unvalidated scene may be long and thin).
+    let ppm = ppm
+        .min(MAX_PIXELS as f64 / scene.width.abs())
+        .min(MAX_PIXELS as f64 / scene.height.abs());
     let margin = options.margin.min(1000);
     let width = (scene.width * ppm).ceil() as usize + 2 * margin;
     let height = (scene.height * ppm).ceil() as usize + 2 * margin;
@@ -280,8 +284,12 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
         margin: margin as f64,
         height_m: scene.height,
     };
-    let (nx, ny) = scene.grid_shape();
-    if options.show_cells && nx * ny <= MAX_DRAWN_CELLS {
+    // Counted in floating point: the scene need not be validated, and a zero, tiny or
+    // non-finite cell size or area must not overflow the count (such scenes get no cells).
+    let c = scene.cell_size;
+    let n_cells = (scene.width / c).ceil() * (scene.height / c).ceil();
+    let drawable = c.is_finite() && c > 0.0 && n_cells.is_finite();
+    if options.show_cells && drawable && n_cells <= MAX_DRAWN_CELLS as f64 {
         let grid = CellGrid::new(scene);
         let (nx, ny) = grid.shape();
         let c = grid.cell_size();

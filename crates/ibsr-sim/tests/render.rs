@@ -97,3 +97,38 @@ fn png_round_trip() {
     assert_eq!(&buf[..info.buffer_size()], &img.pixels[..]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Regression: `render_rgb` takes any `Scene` (its fields are public, so it need not have
+/// been validated) but panicked with a multiplication overflow when the cell size was 0 or
+/// tiny, or the area infinite, counting the cells to draw. Such scenes now draw without cells.
+#[test]
+fn issue_render_of_an_unvalidated_scene_panicked() {
+    let opts = RenderOptions::default();
+    for cell_size in [0.0, 1e-300, -1.0, f64::NAN] {
+        let mut scene = Scene::builtin("maze4x4").unwrap();
+        scene.cell_size = cell_size;
+        let img = render_rgb(&scene, &opts, &Overlay::default());
+        assert_eq!((img.width, img.height), (424, 424), "cell size {cell_size}");
+        // Without cells, a free spot of the floor is white (with cells, grid lines and
+        // shading would be drawn only for a valid cell size).
+        let (x, y) = px([0.3, 2.6], 4.0);
+        assert_eq!(
+            img.pixel(x, y),
+            Some([255, 255, 255]),
+            "cell size {cell_size}"
+        );
+    }
+    // Infinite, negative, and long-and-thin areas (whose pixel count overflowed).
+    let thin = RenderOptions {
+        margin: 0,
+        show_cells: false,
+        ..opts
+    };
+    for (width, height) in [(f64::INFINITY, 4.0), (-4.0, 4.0), (1e300, 1e-300)] {
+        let mut scene = Scene::builtin("maze4x4").unwrap();
+        (scene.width, scene.height) = (width, height);
+        let img = render_rgb(&scene, &thin, &Overlay::default());
+        assert_eq!(img.pixels.len(), img.width * img.height * 3);
+        assert!(img.width * img.height <= ibsr_sim::render::MAX_PIXELS);
+    }
+}
