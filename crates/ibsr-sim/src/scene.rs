@@ -45,6 +45,9 @@ use crate::shapes;
 
 /// The largest side of a scene's area (m).
 pub const MAX_EXTENT: f64 = 10_000.0;
+/// The largest obstacle coordinate or size, in absolute value (m): the geometry is single
+/// precision, so values far beyond any area would lose all precision or overflow.
+pub const MAX_OBSTACLE_COORDINATE: f64 = 100.0 * MAX_EXTENT;
 /// The most grid cells a scene may have (`⌈width / cell_size⌉ · ⌈height / cell_size⌉`).
 pub const MAX_CELLS: usize = 1 << 22;
 
@@ -276,7 +279,8 @@ impl Scene {
     /// Checks that the scene is possible; errors name `origin` and the offending field.
     ///
     /// Rejected: non-finite numbers; an area side above [`MAX_EXTENT`] or more than
-    /// [`MAX_CELLS`] cells; non-positive `width`, `height`, `cell_size`, goal
+    /// [`MAX_CELLS`] cells; an obstacle coordinate or size beyond
+    /// [`MAX_OBSTACLE_COORDINATE`]; non-positive `width`, `height`, `cell_size`, goal
     /// `radius`, obstacle sizes, or `boundary_thickness` of an enclosed scene; a cell larger
     /// than the area; a start or goal outside the area; a goal inside an obstacle; a start
     /// pose at which the robot's body overlaps an obstacle or sticks out of the area.
@@ -333,11 +337,29 @@ impl Scene {
         if self.enclosed {
             positive("boundary_thickness", self.boundary_thickness)?;
         }
+        let bounded = |field: &str, v: f64| {
+            if v.abs() <= MAX_OBSTACLE_COORDINATE {
+                Ok(())
+            } else {
+                Err(err(
+                    field,
+                    format!(
+                        "{v} m exceeds the largest obstacle coordinate or size, {MAX_OBSTACLE_COORDINATE} m"
+                    ),
+                ))
+            }
+        };
         for (i, o) in self.obstacles.iter().enumerate() {
-            finite(&format!("obstacles[{i}].center"), o.center[0])?;
-            finite(&format!("obstacles[{i}].center"), o.center[1])?;
-            positive(&format!("obstacles[{i}].size"), o.size[0])?;
-            positive(&format!("obstacles[{i}].size"), o.size[1])?;
+            let center = format!("obstacles[{i}].center");
+            let size = format!("obstacles[{i}].size");
+            for v in o.center {
+                finite(&center, v)?;
+                bounded(&center, v)?;
+            }
+            for v in o.size {
+                positive(&size, v)?;
+                bounded(&size, v)?;
+            }
             finite(&format!("obstacles[{i}].angle_deg"), o.angle_deg)?;
         }
         finite("start.x", self.start.x)?;

@@ -411,3 +411,33 @@ fn oversized_scenes_are_rejected_before_anything_is_allocated() {
     assert!(ibsr_sim::GridTask::new(scene.clone(), Default::default()).is_err());
     assert!(ibsr_sim::WheelsTask::new(scene, Default::default()).is_err());
 }
+
+/// Regression: obstacle coordinates and sizes were only checked to be finite, but the
+/// geometry is single precision: a centre or size beyond f32's range became infinite and the
+/// scene was rejected with a wrong message ("the robot's body ... overlaps obstacles[4]" for a
+/// box 1e300 m away), or accepted with an infinite collider. They are now bounded and named.
+#[test]
+fn issue_obstacles_beyond_single_precision_gave_a_wrong_error() {
+    for (center, size, field) in [
+        ([1e300, 1e300], [1.0, 1.0], "obstacles[4].center"),
+        ([-1e40, 2.0], [1.0, 1.0], "obstacles[4].center"),
+        ([2.0, 50.0], [1e300, 1.0], "obstacles[4].size"),
+    ] {
+        let mut scene = Scene::builtin("maze4x4").unwrap();
+        scene.obstacles.push(Obstacle {
+            center,
+            size,
+            angle_deg: 0.0,
+        });
+        match scene.validate("my_scene.toml") {
+            Err(SimError::InvalidField { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{center:?} {size:?}: {other:?}"),
+        }
+    }
+    // Obstacles far outside the area but within range stay allowed (they are harmless).
+    let mut scene = Scene::builtin("maze4x4").unwrap();
+    scene
+        .obstacles
+        .push(Obstacle::axis_aligned([5000.0, -3000.0], [100.0, 1.0]));
+    assert!(scene.validate("ok").is_ok());
+}
