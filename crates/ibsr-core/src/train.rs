@@ -128,7 +128,11 @@ pub struct EpisodeStats {
 }
 
 /// Positions, states and actions of one episode (recorded on request). `positions[0]` and
-/// `states[0]` are the start; `actions[t]` was taken from `states[t]`.
+/// `states[0]` are the start; each simulated step appends its action and the position and
+/// state it reached. Each restart inside the episode (the `restart` goal mode, or a
+/// truncation by the environment) then also appends the new start, so `positions` and
+/// `states` hold `actions.len() + 1 + restarts` entries and, without restarts, `actions[t]`
+/// was taken from `states[t]`. Latched steps append nothing.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Trajectory {
     /// Robot positions, metres.
@@ -391,6 +395,10 @@ pub fn train<E: Env + ?Sized>(
                             agent.state_space().check_state(s)?;
                             position = env.position();
                             a = act!(s);
+                            if config.record_trajectory {
+                                trajectory.positions.push(position);
+                                trajectory.states.push(s);
+                            }
                         }
                     }
                     tr.reward

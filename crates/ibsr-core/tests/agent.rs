@@ -503,3 +503,68 @@ fn issue_bump_at_goal_paid_minus_r_and_latched_it() {
         }
     }
 }
+
+/// A grid world whose episodes the environment cuts short (`truncated`) every `every` steps.
+struct Truncating {
+    grid: GridWorld,
+    every: usize,
+    steps: usize,
+}
+
+impl Env for Truncating {
+    fn state_space(&self) -> &StateSpace {
+        self.grid.state_space()
+    }
+    fn n_actions(&self) -> usize {
+        self.grid.n_actions()
+    }
+    fn reset(&mut self, seed: u64) -> ibsr_core::Result<usize> {
+        self.steps = 0;
+        self.grid.reset(seed)
+    }
+    fn step(&mut self, action: usize) -> ibsr_core::Result<ibsr_core::Transition> {
+        self.steps += 1;
+        let mut t = self.grid.step(action)?;
+        t.truncated = self.steps % self.every == 0;
+        Ok(t)
+    }
+    fn heuristic(&self, out: &mut [f64]) {
+        self.grid.heuristic(out)
+    }
+    fn position(&self) -> [f64; 2] {
+        self.grid.position()
+    }
+}
+
+/// Regression: after the environment truncated an episode and was reset, the recorded
+/// trajectory did not get the new start (a restart at the goal does get it), so the positions
+/// after it were not where the robot was: the jump back to the start vanished and
+/// `positions`/`states` no longer matched the actions. Every restart, whatever its cause, now
+/// appends the new start.
+#[test]
+fn issue_truncation_restarts_were_missing_from_the_trajectory() {
+    let grid = GridWorld::parse("S....\n.....\n....G").unwrap();
+    let start = {
+        let mut g = grid.clone();
+        g.reset(0).unwrap();
+        (g.position(), g.state_space().index(&g.start()).unwrap())
+    };
+    let mut env = Truncating {
+        grid,
+        every: 4,
+        steps: 0,
+    };
+    let mut agent = Agent::new(&AgentConfig::q_sr(), env.state_space(), 9, 5).unwrap();
+    let mut tc = short(1, 12);
+    tc.goal_mode = GoalMode::Continue;
+    tc.record_trajectory = true;
+    let rec = train(&mut env, &mut agent, &tc, 5).unwrap();
+    let traj = &rec.trajectories.as_ref().unwrap()[0];
+    // Start, then per step the position reached; after steps 4, 8 and 12 the new start.
+    assert_eq!(traj.actions.len(), 12);
+    assert_eq!(traj.positions.len(), 12 + 1 + 3);
+    assert_eq!(traj.states.len(), traj.positions.len());
+    for k in [0, 5, 10, 15] {
+        assert_eq!((traj.positions[k], traj.states[k]), start, "entry {k}");
+    }
+}
