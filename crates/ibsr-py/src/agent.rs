@@ -28,28 +28,9 @@ fn overrides_json(py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Str
             .iter()
             .find(|(alias, _)| *alias == key)
             .map_or(key.clone(), |(_, real)| real.to_string());
-        // JSON has no NaN or infinity: name the parameter here rather than fail in the parser.
-        if let Ok(x) = v.extract::<f64>()
-            && !x.is_finite()
-            && !v.is_instance_of::<pyo3::types::PyBool>()
-        {
-            return Err(new_err(
-                Kind::InvalidParameter,
-                format!("invalid parameter `{key}` = {x}: must be finite"),
-            ));
-        }
         renamed.set_item(key, v)?;
     }
-    let text = py
-        .import("json")?
-        .call_method1("dumps", (renamed,))
-        .map_err(|e| {
-            new_err(
-                Kind::Config,
-                format!("overrides are not JSON-serialisable: {e}"),
-            )
-        })?;
-    text.extract()
+    crate::convert::config_json("agent parameters", &renamed)
 }
 
 /// The agent configuration from a preset name or a complete config dict, then overrides.

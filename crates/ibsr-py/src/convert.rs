@@ -97,3 +97,49 @@ pub fn table_to_numpy<'py>(
 pub fn vector_to_numpy<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, data)
 }
+
+/// The JSON text of a dict of configuration values (through Python's `json`), after checking
+/// that no float anywhere inside is NaN or infinite (JSON has neither): such a value is an
+/// `InvalidParameterError` naming its path (`reward.goal_reward`, `sonar_bounds[0]`).
+pub fn config_json(what: &str, value: &Bound<'_, pyo3::types::PyDict>) -> PyResult<String> {
+    check_finite("", value.as_any())?;
+    let py = value.py();
+    let text = py
+        .import("json")?
+        .call_method1("dumps", (value,))
+        .map_err(|e| {
+            new_err(
+                Kind::Config,
+                format!("{what} are not JSON-serialisable: {e}"),
+            )
+        })?;
+    text.extract()
+}
+
+fn check_finite(path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
+    if let Ok(d) = value.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            let key = k.str()?.to_string();
+            let sub = if path.is_empty() {
+                key
+            } else {
+                format!("{path}.{key}")
+            };
+            check_finite(&sub, &v)?;
+        }
+    } else if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        for (i, v) in value.try_iter()?.enumerate() {
+            check_finite(&format!("{path}[{i}]"), &v?)?;
+        }
+    } else if value.is_instance_of::<PyFloat>() {
+        let x: f64 = value.extract()?;
+        if !x.is_finite() {
+            return Err(new_err(
+                Kind::InvalidParameter,
+                format!("invalid parameter `{path}` = {x}: must be finite"),
+            ));
+        }
+    }
+    Ok(())
+}

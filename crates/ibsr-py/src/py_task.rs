@@ -277,22 +277,11 @@ impl PyTask {
 
 /// The JSON text of a dict of task overrides, or `None` for no dict / an empty one.
 pub fn params_json(
-    py: Python<'_>,
+    _py: Python<'_>,
     params: Option<&Bound<'_, pyo3::types::PyDict>>,
 ) -> PyResult<Option<String>> {
     match params {
-        Some(p) if !p.is_empty() => {
-            let text = py
-                .import("json")?
-                .call_method1("dumps", (p,))
-                .map_err(|e| {
-                    new_err(
-                        Kind::Config,
-                        format!("task parameters are not JSON-serialisable: {e}"),
-                    )
-                })?;
-            Ok(Some(text.extract()?))
-        }
+        Some(p) if !p.is_empty() => crate::convert::config_json("task parameters", p).map(Some),
         _ => Ok(None),
     }
 }
