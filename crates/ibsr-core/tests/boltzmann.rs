@@ -210,3 +210,27 @@ fn issue_lrle_huge_window_panicked() {
     l.record(0, 0.0).unwrap();
     assert_eq!(l.temperature_for(0), 2.0);
 }
+
+/// Regression: a score difference that overflows `f64` (scores of opposite sign near
+/// ±f64::MAX) was given probability 0 at every temperature, although at a temperature of the
+/// same magnitude the exponent is moderate: Boltzmann([MAX, −MAX], T = MAX) is softmax([1, −1]).
+#[test]
+fn issue_overflowing_score_differences_lost_their_probability() {
+    let low = (-2.0f64).exp() / (1.0 + (-2.0f64).exp()); // softmax([1, -1])[1]
+    let mut p = [0.0; 2];
+    for (z, t, expected) in [
+        ([f64::MAX, -f64::MAX], f64::MAX, [1.0 - low, low]),
+        ([-1e308, 1e308], 1e308, [low, 1.0 - low]),
+        ([f64::MAX, -f64::MAX], 1.0, [1.0, 0.0]), // a truly huge exponent still gives 0
+        ([f64::MAX, -f64::MAX], 5e-324, [1.0, 0.0]),
+    ] {
+        boltzmann(&z, t, &mut p).unwrap();
+        assert_distribution(&p);
+        for (got, want) in p.iter().zip(expected) {
+            assert!(
+                (got - want).abs() < 1e-12,
+                "{z:?} at T = {t}: {p:?} vs {expected:?}"
+            );
+        }
+    }
+}

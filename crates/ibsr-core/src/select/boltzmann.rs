@@ -55,9 +55,9 @@ fn check_scores(z: &[f64]) -> Result<f64> {
 ///
 /// `T = 0` is the greedy limit: probability spread evenly over the maximal scores. Shifting by
 /// `max z` keeps every exponent `≤ 0`, so nothing overflows whatever the scores; a difference
-/// that overflows to `−∞` (scores near ±f64::MAX) or an exponent that underflows
-/// (`T = 1e-300`) gives probability 0, never NaN; the maximal score always has weight 1, so
-/// the normaliser is `≥ 1`. Errors: `T < 0`, NaN or infinite; a non-finite score; `out` of
+/// that overflows (scores of opposite sign near ±f64::MAX) is divided by `T` term by term,
+/// and an exponent that underflows (`T = 1e-300`) gives probability 0, never NaN; the maximal
+/// score always has weight 1, so the normaliser is `≥ 1`. Errors: `T < 0`, NaN or infinite; a non-finite score; `out` of
 /// another length than `z`.
 ///
 /// ```
@@ -95,17 +95,32 @@ fn weights(z: &[f64], max: f64, t: f64, out: &mut [f64]) -> f64 {
             sum += *o;
         }
     } else {
-        // (v − max) ≤ 0, so exp ≤ 1: no overflow; an overflowed difference (−∞) gives 0.
+        // (v − max) ≤ 0, so exp ≤ 1: no overflow. A difference that overflows to −∞ (scores
+        // of opposite sign near ±f64::MAX) is scaled term by term instead, v/T − max/T, which
+        // is finite when T is as large as the scores and −∞ (weight 0) otherwise; the terms
+        // have opposite signs, so this is never ∞ − ∞.
         let inv_t = 1.0 / t;
         if inv_t.is_finite() {
             for (o, &v) in out.iter_mut().zip(z) {
-                *o = ((v - max) * inv_t).exp();
+                let d = v - max;
+                let x = if d == f64::NEG_INFINITY {
+                    v * inv_t - max * inv_t
+                } else {
+                    d * inv_t
+                };
+                *o = x.exp();
                 sum += *o;
             }
         } else {
             // Subnormal T: 1/T = ∞ and 0 · ∞ would be NaN, while 0 / T = 0.
             for (o, &v) in out.iter_mut().zip(z) {
-                *o = ((v - max) / t).exp();
+                let d = v - max;
+                let x = if d == f64::NEG_INFINITY {
+                    v / t - max / t
+                } else {
+                    d / t
+                };
+                *o = x.exp();
                 sum += *o;
             }
         }
