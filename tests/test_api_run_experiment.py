@@ -89,8 +89,13 @@ def test_scene_from_a_file(tmp_path):
     path = tmp_path / "copy.toml"
     ibsr.Scene.builtin("maze4x4").save(path)
     from_file = ibsr.run_experiment(str(path), "gridworld", "q-sr", n_runs=1, seed=3, **SMALL)
+    from_path = ibsr.run_experiment(path, "gridworld", "q-sr", n_runs=1, seed=3, **SMALL)
+    from_object = ibsr.run_experiment(
+        ibsr.Scene.load(path), "gridworld", "q-sr", n_runs=1, seed=3, **SMALL
+    )
     builtin = ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=1, seed=3, **SMALL)
-    np.testing.assert_array_equal(from_file[0]["rewards"], builtin[0]["rewards"])
+    for run in (from_file, from_path, from_object):
+        np.testing.assert_array_equal(run[0]["rewards"], builtin[0]["rewards"])
 
 
 @pytest.mark.parametrize(
@@ -118,3 +123,14 @@ def test_bad_arguments(change, error, match):
 
 def test_zero_runs_is_an_empty_list():
     assert ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=0, seed=0) == []
+
+
+def test_physical_tasks_run_and_report_cpu_time():
+    for task in ("grid", "wheels"):
+        runs = ibsr.run_experiment(
+            "maze4x4", task, "tosl-ibsr", n_runs=2, seed=0, episodes=2, steps=300
+        )
+        for run in runs:
+            assert run["cpu_env_s"] > 0.0 and run["cpu_learner_s"] > 0.0
+            assert run["cpu_total_s"] >= run["cpu_env_s"] + run["cpu_learner_s"] - 1e-9
+            assert np.isfinite(run["trajectory"]).all()

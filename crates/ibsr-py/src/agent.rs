@@ -210,7 +210,8 @@ impl PyAgent {
     /// per episode. ``goal_mode``: ``"latch"`` (after more than ``latch_steps`` steps at the
     /// goal the rest of the episode is logged at the goal reward, without learning),
     /// ``"restart"`` or ``"continue"``. Returns the run's dict of NumPy arrays (see
-    /// ``run_experiment``). The same seeds give bit-identical results.
+    /// ``run_experiment``). The same seeds give bit-identical results. The environment is
+    /// left where the run ended: reset it before stepping it from Python again.
     #[pyo3(signature = (
         env, *, episodes = 6, steps = 3600, seed = 0, goal_mode = "latch", latch_steps = 5,
         record_trajectory = false, measure_time = true
