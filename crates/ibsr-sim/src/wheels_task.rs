@@ -38,7 +38,7 @@ pub struct WheelsTaskConfig {
     pub reward: RewardConfig,
     /// Goal radius (m); `None` = the scene's.
     pub goal_radius: Option<f64>,
-    /// Simulated time of one step (s).
+    /// Simulated time of one step (s): a whole number of physics sub-steps.
     pub step_duration: f64,
     /// Levels of x (equal slices of the area's width).
     pub x_levels: usize,
@@ -87,6 +87,19 @@ impl WheelsTaskConfig {
         check_positive("step_duration", self.step_duration)?;
         self.physics.validate()?;
         check_substeps("step_duration", self.step_duration, self.physics.dt)?;
+        // A step runs whole sub-steps and the heuristic integrates `step_duration`: the two
+        // agree only if the duration is a whole number of sub-steps.
+        let n = (self.step_duration / self.physics.dt).round();
+        if n < 1.0 || (n * self.physics.dt - self.step_duration).abs() > 1e-9 * self.step_duration {
+            return Err(SimError::invalid(
+                "step_duration",
+                self.step_duration,
+                format!(
+                    "must be a whole number (at least 1) of physics sub-steps of {} s",
+                    self.physics.dt
+                ),
+            ));
+        }
         for (name, v) in [
             ("x_levels", self.x_levels),
             ("y_levels", self.y_levels),

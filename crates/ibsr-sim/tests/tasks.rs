@@ -443,3 +443,42 @@ fn issue_huge_step_durations_hung_instead_of_being_rejected() {
     let cfg = GridTaskConfig::from_json(r#"{"stay_duration": 30.0, "move_time_limit": 60.0}"#);
     assert!(GridTask::new(maze(), cfg.unwrap()).is_ok());
 }
+
+/// Regression: a step ran `round(step_duration / dt)` physics sub-steps, so a step duration
+/// that is not a whole number of sub-steps silently simulated another time (1 s at 0.3 s
+/// sub-steps ran 0.9 s) while the heuristic `I(s'_a)` still integrated the full
+/// `step_duration`: predicted and simulated motion disagreed. Such durations are rejected.
+#[test]
+fn issue_wheels_step_duration_not_a_multiple_of_the_sub_step_was_silently_changed() {
+    for (dt, step) in [(0.3, 1.0), (0.05, 0.01), (0.05, 0.125)] {
+        let mut config = WheelsTaskConfig::default();
+        config.physics.dt = dt;
+        config.step_duration = step;
+        match WheelsTask::new(maze(), config) {
+            Err(SimError::InvalidParameter { name, .. }) => assert_eq!(name, "step_duration"),
+            other => panic!("dt {dt}, step {step}: {other:?}"),
+        }
+    }
+    // Whole numbers of sub-steps (up to rounding of the division) are fine, and the
+    // heuristic then predicts where each action really goes in free space.
+    for (dt, step) in [(0.05, 1.0), (0.1, 0.5), (0.1, 0.3), (0.25, 1.0)] {
+        let mut config = WheelsTaskConfig::default();
+        config.physics.dt = dt;
+        config.step_duration = step;
+        let mut task = WheelsTask::new(maze(), config).unwrap();
+        for a in 0..WHEELS_ACTIONS.len() {
+            task.reset(0).unwrap();
+            let mut predicted = [0.0; 9];
+            task.heuristic(&mut predicted);
+            task.step(a).unwrap();
+            let p = task.pose();
+            let goal = task.scene().goal;
+            let actual = (p.x - goal.x).hypot(p.y - goal.y);
+            assert!(
+                (predicted[a] - actual).abs() < 2e-3,
+                "dt {dt}, step {step}, action {a}: {} vs {actual}",
+                predicted[a]
+            );
+        }
+    }
+}
