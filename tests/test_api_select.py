@@ -15,9 +15,12 @@ def reference_boltzmann(z, temperature):
         best = z == z.max()
         return best / best.sum()
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-        shifted = z - z.max()  # <= 0; may be -inf for scores near +-f64 max
-        weights = np.exp(shifted / temperature)
-    weights[~np.isfinite(shifted)] = 0.0
+        shifted = z - z.max()  # <= 0; -inf when the difference overflows (scores near +-MAX)
+        scaled = shifted / temperature
+        # Where the difference overflows, divide each term first: (z_a / T) - (max z / T).
+        overflow = ~np.isfinite(shifted)
+        scaled[overflow] = z[overflow] / temperature - z.max() / temperature
+        weights = np.exp(scaled)
     return weights / weights.sum()
 
 
@@ -34,6 +37,8 @@ CASES = [
     ([0.1, 0.2, 0.3], 1e-300),
     ([0.1, 0.2, 0.3], 1e300),
     ([3.0], 0.0),
+    ([1.7e308, -1.7e308], 1.7e308),  # softmax([1, -1]) though the difference overflows
+    ([1e308, -1e308, 0.0], 1e308),
 ]
 
 
