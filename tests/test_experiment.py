@@ -230,3 +230,25 @@ def test_task_params_nest_on_dots_and_reject_conflicts():
     ]:
         with pytest.raises(ValueError, match=message):
             experiment.parse_task_params(bad)
+
+
+@pytest.mark.parametrize("module", ["ibsr.experiment", "ibsr.stats", "ibsr.plots", "ibsr.cli"])
+def test_public_names_exist_and_are_documented(module):
+    import importlib
+    import inspect
+
+    mod = importlib.import_module(module)
+    assert mod.__doc__
+    for name in mod.__all__:
+        obj = getattr(mod, name)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            assert inspect.getdoc(obj), f"{module}.{name} has no docstring"
+
+
+@pytest.mark.parametrize("module", ["ibsr.experiment", "ibsr.stats"])
+def test_docstring_examples_run(module):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0
