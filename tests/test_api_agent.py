@@ -214,6 +214,15 @@ def test_train_is_deterministic():
     np.testing.assert_array_equal(qa, qb)
 
 
+def test_train_takes_its_documented_arguments_by_position(grid_task):
+    a = ibsr.Agent("q-sr", grid_task, seed=1)
+    b = ibsr.Agent("q-sr", grid_task, seed=1)
+    by_position = a.train(grid_task, 2, 100, 3, "restart")
+    by_keyword = b.train(grid_task, episodes=2, steps=100, seed=3, goal_mode="restart")
+    np.testing.assert_array_equal(by_position["rewards"], by_keyword["rewards"])
+    assert by_position["rewards"].shape == (2, 100)
+
+
 def test_train_validates_its_arguments(grid_task):
     agent = ibsr.Agent("q-sr", grid_task)
     with pytest.raises(ibsr.InvalidParameterError, match="goal_mode"):

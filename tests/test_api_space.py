@@ -72,3 +72,9 @@ def test_state_out_of_range(state):
         space.features(state)
     with pytest.raises(ValueError):
         space.features(state)
+
+
+def test_documented_keyword_names():
+    space = ibsr.StateSpace(sizes=[3, 2])
+    assert space.index(features=[2, 1]) == 5
+    assert space.features(index=5) == (2, 1)

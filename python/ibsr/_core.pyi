@@ -64,7 +64,7 @@ class StateSpace:
     @property
     def sizes(self) -> tuple[int, ...]: ...
     def index(self, features: Sequence[int]) -> int: ...
-    def features(self, state: int) -> tuple[int, ...]: ...
+    def features(self, index: int) -> tuple[int, ...]: ...
     def bias(self, q: _ArrayLike, state: int) -> _FloatArray: ...
     def __len__(self) -> int: ...
     def __eq__(self, value: object, /) -> bool: ...
@@ -191,11 +191,11 @@ class Agent:
     def train(
         self,
         env: Task | Any,
-        *,
         episodes: int = 6,
         steps: int = 3600,
         seed: int = 0,
         goal_mode: _GoalMode = "latch",
+        *,
         latch_steps: int = 5,
         record_trajectory: bool = False,
         measure_time: bool = True,
@@ -203,10 +203,10 @@ class Agent:
     def evaluate(
         self,
         env: Task | Any,
-        *,
         episodes: int = 1,
         steps: int = 3600,
         seed: int = 0,
+        *,
         policy: Literal["agent", "greedy"] | str = "agent",
     ) -> dict[str, Any]: ...
     @property

@@ -213,7 +213,7 @@ impl PyAgent {
     /// ``run_experiment``). The same seeds give bit-identical results. The environment is
     /// left where the run ended: reset it before stepping it from Python again.
     #[pyo3(signature = (
-        env, *, episodes = 6, steps = 3600, seed = 0, goal_mode = "latch", latch_steps = 5,
+        env, episodes = 6, steps = 3600, seed = 0, goal_mode = "latch", *, latch_steps = 5,
         record_trajectory = false, measure_time = true
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -252,7 +252,7 @@ impl PyAgent {
     /// the goal or after ``steps`` steps. Returns a dict of per-episode NumPy arrays
     /// ``total_reward``, ``reached_goal``, ``steps``, ``collisions``, ``path_length`` and
     /// ``trajectories`` (a list of (steps + 1, 2) position arrays).
-    #[pyo3(signature = (env, *, episodes = 1, steps = 3600, seed = 0, policy = "agent"))]
+    #[pyo3(signature = (env, episodes = 1, steps = 3600, seed = 0, *, policy = "agent"))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,

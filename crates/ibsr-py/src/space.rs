@@ -76,11 +76,11 @@ impl PyStateSpace {
         })
     }
 
-    /// The feature tuple of a state index.
+    /// The feature tuple of the state ``index``.
     ///
-    /// Raises StateOutOfRangeError if `state` is negative or not below `n_states`.
-    fn features<'py>(&self, py: Python<'py>, state: i64) -> PyResult<Bound<'py, PyTuple>> {
-        let s = state_index(state, self.inner.n_states())?;
+    /// Raises StateOutOfRangeError if ``index`` is negative or not below ``n_states``.
+    fn features<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
+        let s = state_index(index, self.inner.n_states())?;
         PyTuple::new(py, self.inner.features(s).py()?)
     }
 
