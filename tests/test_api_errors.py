@@ -50,3 +50,13 @@ def test_raised_error_carries_its_message():
         ibsr.StateSpace([0])
     assert "size 0" in str(info.value)
     assert type(info.value) is ibsr.StateSpaceSizeError
+
+
+def test_errors_pickle_for_multiprocessing():
+    import pickle
+
+    with pytest.raises(ibsr.InvalidParameterError) as info:
+        ibsr.QLearning(2, 2, alpha=3.0)
+    copy = pickle.loads(pickle.dumps(info.value))
+    assert type(copy) is ibsr.InvalidParameterError
+    assert str(copy) == str(info.value)

@@ -107,6 +107,7 @@ def test_scenes_and_rendering(tmp_path):
 @pytest.mark.parametrize("kind", ["grid", "wheels"])
 def test_extreme_task_parameters(kind):
     params = [
+        {"physics": {"dt": 1e-9}},  # would mean billions of sub-steps per step: rejected
         {"physics": {"dt": 1e9}},
         {"goal_radius": 1e300},
         {"noise": {"range_std": 1e300, "dropout": 1.0}},
