@@ -266,3 +266,24 @@ def test_evaluate_leaves_the_agent_unchanged(grid_task):
     assert greedy["steps"].shape == (1,)
     with pytest.raises(ibsr.InvalidParameterError, match="policy"):
         agent.evaluate(grid_task, policy="random")
+
+
+def test_act_reads_any_array_like_heuristic_the_same_way(grid_task):
+    heuristic = np.linspace(3.0, 1.0, 9)
+    forms = [
+        heuristic,  # contiguous float64: read in place
+        heuristic.tolist(),
+        np.repeat(heuristic, 2)[::2],  # strided view
+        heuristic.astype(np.float32).astype(np.float64),
+        np.asfortranarray(heuristic),
+    ]
+    actions = []
+    for form in forms:
+        agent = ibsr.Agent("tosl-ibsr", grid_task, seed=8)
+        actions.append([agent.act(3, form) for _ in range(30)])
+    assert all(a == actions[0] for a in actions)
+    agent = ibsr.Agent("tosl-ibsr", grid_task, seed=8)
+    with pytest.raises(ibsr.ShapeMismatchError, match="heuristic"):
+        agent.act(3, np.zeros((3, 3)))
+    with pytest.raises(ibsr.ShapeMismatchError, match="heuristic"):
+        agent.act(3, np.zeros(10))

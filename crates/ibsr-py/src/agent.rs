@@ -4,7 +4,7 @@
 use ibsr_core::agent::{Agent, AgentConfig};
 use ibsr_core::train::{GoalMode, TrainConfig, train};
 use ibsr_core::{Env, StateSpace};
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
@@ -157,20 +157,24 @@ impl PyAgent {
     #[pyo3(signature = (state, heuristic = None))]
     fn act(&mut self, state: i64, heuristic: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
         let s = state_index(state, self.inner.state_space().n_states())?;
+        if !self.inner.uses_heuristic() {
+            return self.inner.act(s, &[]).py();
+        }
+        // Fast path: a contiguous float64 array (what envs return) is read in place.
+        if let Some(view) = heuristic
+            .and_then(|h| h.cast::<PyArray1<f64>>().ok())
+            .and_then(|a| a.try_readonly().ok())
+        {
+            if let Ok(h) = view.as_slice() {
+                self.check_heuristic(h.len())?;
+                return self.inner.act(s, h).py();
+            }
+        }
         let h = match heuristic {
             Some(h) => f64_vector("heuristic", h)?,
             None => Vec::new(),
         };
-        if self.inner.uses_heuristic() && h.len() != self.inner.n_actions() {
-            return Err(new_err(
-                Kind::ShapeMismatch,
-                format!(
-                    "shape mismatch for `heuristic`: expected {} values (one per action), got {}",
-                    self.inner.n_actions(),
-                    h.len()
-                ),
-            ));
-        }
+        self.check_heuristic(h.len())?;
         self.inner.act(s, &h).py()
     }
 
@@ -412,6 +416,22 @@ impl PyAgent {
             self.inner.state_space().n_states(),
             self.inner.n_actions()
         )
+    }
+}
+
+impl PyAgent {
+    /// ShapeMismatchError unless `len` is the number of actions.
+    fn check_heuristic(&self, len: usize) -> PyResult<()> {
+        if len != self.inner.n_actions() {
+            return Err(new_err(
+                Kind::ShapeMismatch,
+                format!(
+                    "shape mismatch for `heuristic`: expected {} values (one per action), got {len}",
+                    self.inner.n_actions()
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -147,9 +147,12 @@ impl PyTask {
     /// Executes ``action``: ``(next_state, reward, terminated, truncated, collision)``.
     fn step(&mut self, py: Python<'_>, action: i64) -> PyResult<(usize, f64, bool, bool, bool)> {
         let a = action_index(action, self.inner.n_actions())?;
-        // A physical step simulates up to seconds of robot time: let other threads run.
-        let inner = &mut self.inner;
-        let t = detach_guarded(py, || inner.step(a))?.py()?;
+        let t = match &mut self.inner {
+            // A grid-world step takes nanoseconds: releasing the GIL would cost more.
+            AnyTask::World { world, .. } => world.step(a).py()?,
+            // A physical step simulates up to seconds of robot time: let other threads run.
+            inner => detach_guarded(py, || inner.step(a))?.py()?,
+        };
         Ok((
             t.next_state,
             t.reward,
@@ -162,7 +165,13 @@ impl PyTask {
     /// I(s'_a) for every action: metres from each action's predicted next position to the
     /// goal.
     fn heuristic<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let mut out = vec![0.0; self.inner.n_actions()];
+        let mut out = [0.0; 16];
+        let n = self.inner.n_actions();
+        if n <= out.len() {
+            self.inner.heuristic(&mut out[..n]);
+            return vector_to_numpy(py, &out[..n]);
+        }
+        let mut out = vec![0.0; n];
         self.inner.heuristic(&mut out);
         vector_to_numpy(py, &out)
     }
