@@ -13,8 +13,7 @@ import pytest
 import ibsr
 
 ODD_INTS = [0, 1, -1, 2**31, 2**62, -(2**62)]
-# Table sizes: not 2**31, which core accepts (16 GiB) and which would exhaust the machine.
-ODD_SIZES = [0, 1, -1, 2**40, 2**62, -(2**62)]
+ODD_SIZES = [0, 1, -1, 2**31, 2**40, 2**62, -(2**62)]
 ODD_FLOATS = [0.0, -0.0, 1e-300, 1e300, -1.0, math.nan, math.inf, -math.inf]
 ODD_VALUES = [None, "", "x", [], [[]], (), {}, object(), b"\x00", np.zeros((0, 0))]
 
@@ -136,3 +135,15 @@ def test_non_finite_parameters_are_named():
             ibsr.StateSpace([4]),
             trace_mode={"truncated": {"max_states": 3, "min_trace": math.nan}},
         )
+
+
+def test_issue_table_of_2_pow_31_entries_exhausted_memory():
+    # Core used to accept 2**31 entries and fill 16 GiB (the OOM killer ended the test run);
+    # the limit is now 2**28 entries, beyond it a typed error.
+    for cls in (ibsr.QLearning, ibsr.TrueOnlineSarsa):
+        with pytest.raises(ibsr.StateSpaceSizeError, match="table entries"):
+            cls(2**31, 1)
+        with pytest.raises(ibsr.StateSpaceSizeError, match="table entries"):
+            cls(2**28 + 1, 1)
+    with pytest.raises(ibsr.StateSpaceSizeError):
+        ibsr.StateSpace([2**14, 2**14, 2])

@@ -2,8 +2,11 @@
 
 use crate::error::{Error, Result};
 
-/// The largest table ibsr agrees to allocate: 2^31 `f64` entries (16 GiB).
-pub const MAX_TABLE_ENTRIES: usize = 1 << 31;
+/// The largest table ibsr agrees to allocate: 2^28 `f64` entries (2 GiB, plus 1 GiB for true
+/// online Sarsa's trace map). A larger limit let a single constructor call fill most of a
+/// workstation's memory and get the process killed instead of returning an error; a million
+/// states × 9 actions uses 3 % of it.
+pub const MAX_TABLE_ENTRIES: usize = 1 << 28;
 
 /// A state space of `n` discrete input variables `x_1..x_n` with sizes `k_1..k_n`.
 ///

@@ -127,7 +127,7 @@ fn every_invalid_parameter_is_named() {
         Err(Error::InvalidParameter { name: "gamma", .. })
     ));
     // A table that could never be allocated.
-    let huge = StateSpace::new(vec![1 << 20, 1 << 10]).unwrap();
+    let huge = StateSpace::new(vec![1 << 14, 1 << 13]).unwrap(); // 2^27 states × 9 actions
     for preset in [AgentConfig::q_sr(), AgentConfig::tosl_ibsr()] {
         assert!(matches!(
             Agent::new(&preset, &huge, 9, 0),

@@ -102,3 +102,16 @@ fn invalid_input_is_rejected() {
         Err(Error::InvalidParameter { .. })
     ));
 }
+
+#[test]
+fn issue_tables_past_two_gib_are_an_error_not_an_oom_kill() {
+    // 2^31 entries used to be accepted and zero-filled (16 GiB): the OOM killer, not an error.
+    for (n_states, n_actions) in [(1usize << 31, 1), ((1 << 28) + 1, 1), (1 << 27, 3)] {
+        assert!(matches!(
+            QLearning::new(n_states, n_actions, 0.1, 0.9),
+            Err(Error::InvalidSize(_))
+        ));
+    }
+    assert!(ibsr_core::StateSpace::new(vec![1 << 14, 1 << 14, 2]).is_err());
+    assert!(ibsr_core::StateSpace::new(vec![1 << 14, 1 << 14]).is_ok());
+}
