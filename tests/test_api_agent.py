@@ -287,3 +287,20 @@ def test_act_reads_any_array_like_heuristic_the_same_way(grid_task):
         agent.act(3, np.zeros((3, 3)))
     with pytest.raises(ibsr.ShapeMismatchError, match="heuristic"):
         agent.act(3, np.zeros(10))
+
+
+def test_issue_restart_trajectories_were_misaligned_with_steps(grid_task):
+    # Row k of `trajectory` is the position after k steps. With restarts the rows used to be
+    # shifted by one per restart (and the tail cut off).
+    agent = ibsr.Agent("tosl-ibsr", grid_task, seed=2)
+    run = agent.train(grid_task, 1, 300, 4, "restart", record_trajectory=True)
+    traj, rewards = run["trajectory"][0], run["rewards"][0]
+    goal_steps = np.flatnonzero(rewards == 10.0)
+    assert len(goal_steps) >= 2  # the test needs restarts to mean anything
+    for k in goal_steps:
+        np.testing.assert_array_equal(traj[k + 1], traj[0])  # back at the start
+    # Every other step is one grid move: 0, one cell, or one diagonal cell.
+    moves = np.delete(np.linalg.norm(np.diff(traj, axis=0), axis=1), goal_steps)
+    cell = moves[moves > 0].min()
+    for d in moves:
+        assert min(abs(d), abs(d - cell), abs(d - cell * np.sqrt(2))) < 1e-9

@@ -376,6 +376,7 @@ def run_experiment(
     ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64 (-1: never);
     ``collisions``, ``traps``, ``goal_steps``, ``learning_steps`` (episodes,) int64;
     ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
-    ``trajectory`` (episodes, steps + 1, 2) float64 when recorded; ``cpu_learner_s``,
+    ``trajectory`` (episodes, steps + 1, 2) float64 when recorded (row k: the position after
+    k steps; back at the start after a restart); ``cpu_learner_s``,
     ``cpu_env_s``, ``cpu_total_s`` float; ``steps`` int; ``seed`` int; ``agent`` str.
     """

@@ -132,7 +132,9 @@ pub struct EpisodeStats {
 /// state it reached. Each restart inside the episode (the `restart` goal mode, or a
 /// truncation by the environment) then also appends the new start, so `positions` and
 /// `states` hold `actions.len() + 1 + restarts` entries and, without restarts, `actions[t]`
-/// was taken from `states[t]`. Latched steps append nothing.
+/// was taken from `states[t]`. Latched steps append nothing. [`Trajectory::restarts`] says
+/// where the restart entries are, and [`Trajectory::after_each_step`] gives the step-aligned
+/// view.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Trajectory {
     /// Robot positions, metres.
@@ -141,6 +143,31 @@ pub struct Trajectory {
     pub states: Vec<usize>,
     /// Actions.
     pub actions: Vec<usize>,
+    /// Indices into `positions`/`states` of the entries a restart appended (each follows the
+    /// entry of the step that ended at the goal or was truncated), in increasing order.
+    #[serde(default)]
+    pub restarts: Vec<usize>,
+}
+
+impl Trajectory {
+    /// The positions step by step: entry `k` is where the robot was after `k` simulated steps
+    /// (entry 0 the start), one per action plus one. After a step that restarted the episode
+    /// it is the start the robot was put back at, so the arrival of that step is left out.
+    pub fn after_each_step(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let mut restarts = self.restarts.iter().peekable();
+        self.positions
+            .iter()
+            .enumerate()
+            .filter_map(move |(i, &p)| {
+                // Skip entry i when entry i + 1 is a restart: the restart replaces it.
+                if restarts.peek().is_some_and(|&&r| r == i + 1) {
+                    restarts.next();
+                    None
+                } else {
+                    Some(p)
+                }
+            })
+    }
 }
 
 /// CPU time of a run, seconds (0 when not measured).
@@ -362,6 +389,7 @@ pub fn train<E: Env + ?Sized>(
                                 position = env.position();
                                 a = act!(s);
                                 if config.record_trajectory {
+                                    trajectory.restarts.push(trajectory.positions.len());
                                     trajectory.positions.push(position);
                                     trajectory.states.push(s);
                                 }
@@ -396,6 +424,7 @@ pub fn train<E: Env + ?Sized>(
                             position = env.position();
                             a = act!(s);
                             if config.record_trajectory {
+                                trajectory.restarts.push(trajectory.positions.len());
                                 trajectory.positions.push(position);
                                 trajectory.states.push(s);
                             }

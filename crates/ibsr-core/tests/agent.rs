@@ -567,4 +567,36 @@ fn issue_truncation_restarts_were_missing_from_the_trajectory() {
     for k in [0, 5, 10, 15] {
         assert_eq!((traj.positions[k], traj.states[k]), start, "entry {k}");
     }
+    assert_eq!(traj.restarts, vec![5, 10, 15]);
+}
+
+/// With restarts, the Python bindings packed `positions` into `steps + 1` rows as if there were
+/// none: every restart shifted the later rows by one and the tail was cut off. The step-aligned
+/// view has exactly one row per step plus the start, the start again after each restart.
+#[test]
+fn issue_restart_trajectories_were_misaligned_with_steps() {
+    let grid = GridWorld::parse("S....\n.....\n....G").unwrap();
+    let mut env = Truncating {
+        grid,
+        every: 4,
+        steps: 0,
+    };
+    let mut agent = Agent::new(&AgentConfig::q_sr(), env.state_space(), 9, 5).unwrap();
+    let mut tc = short(1, 12);
+    tc.goal_mode = GoalMode::Continue;
+    tc.record_trajectory = true;
+    let rec = train(&mut env, &mut agent, &tc, 5).unwrap();
+    let traj = &rec.trajectories.as_ref().unwrap()[0];
+    let aligned: Vec<[f64; 2]> = traj.after_each_step().collect();
+    assert_eq!(aligned.len(), traj.actions.len() + 1);
+    // Independent expectation: drop, by hand, the arrival entry before each restart entry.
+    let mut expected = traj.positions.clone();
+    for &r in traj.restarts.iter().rev() {
+        expected.remove(r - 1);
+    }
+    assert_eq!(aligned, expected);
+    // After steps 4, 8 and 12 the robot is back at the start.
+    for k in [0, 4, 8, 12] {
+        assert_eq!(aligned[k], traj.positions[0], "after step {k}");
+    }
 }

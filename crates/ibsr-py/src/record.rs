@@ -12,8 +12,9 @@ use crate::errors::{Kind, new_err};
 /// `rewards`, `average_reward` (episodes, steps) float64; `reached_goal` (episodes,) bool;
 /// `first_goal_step` (episodes,) int64, −1 for never; `collisions`, `traps`, `goal_steps`,
 /// `learning_steps` (episodes,) int64; `path_length`, `total_reward`, `final_average_reward`
-/// (episodes,) float64; `trajectory` (episodes, steps + 1, 2) float64 when recorded (an
-/// episode latched at the goal repeats its last position); `cpu_learner_s`, `cpu_env_s`,
+/// (episodes,) float64; `trajectory` (episodes, steps + 1, 2) float64 when recorded: row k is
+/// the position after k steps (an episode latched at the goal repeats its last position; after
+/// a restart it is the start again); `cpu_learner_s`, `cpu_env_s`,
 /// `cpu_total_s` floats; `steps` (simulated steps) int; `seed` int; `agent` str.
 pub fn record_to_dict<'py>(py: Python<'py>, record: &RunRecord) -> PyResult<Bound<'py, PyDict>> {
     let (episodes, steps) = (record.episodes, record.steps_per_episode);
@@ -52,13 +53,10 @@ pub fn record_to_dict<'py>(py: Python<'py>, record: &RunRecord) -> PyResult<Boun
     if let Some(trajectories) = &record.trajectories {
         let mut t = Array3::<f64>::zeros((episodes, steps + 1, 2));
         for (e, trajectory) in trajectories.iter().enumerate().take(episodes) {
-            let mut last = trajectory
-                .positions
-                .first()
-                .copied()
-                .unwrap_or([f64::NAN; 2]);
+            let mut aligned = trajectory.after_each_step();
+            let mut last = [f64::NAN; 2];
             for k in 0..=steps {
-                if let Some(&p) = trajectory.positions.get(k) {
+                if let Some(p) = aligned.next() {
                     last = p;
                 }
                 t[[e, k, 0]] = last[0];
