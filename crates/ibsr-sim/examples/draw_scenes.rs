@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .shortest_path(start, goal, true)
             .ok_or("no cell path")?;
         for w in path.windows(2) {
-            let d = (w[1].0 as i32 - w[0].0 as i32, w[1].1 as i32 - w[0].1 as i32);
+            let d = (w[1].0 as i64 - w[0].0 as i64, w[1].1 as i64 - w[0].1 as i64);
             let action = MOVES.iter().position(|&m| m == d).ok_or("not a move")?;
             task.step(action)?;
         }

@@ -9,18 +9,9 @@ use rapier2d::parry::shape::Cuboid;
 use crate::scene::Scene;
 
 /// The 8 compass moves and "stay", in the grid task's action order: E, NE, N, NW, W, SW, S,
-/// SE, stay, as `(dx, dy)` cell offsets.
-pub const MOVES: [(i32, i32); 9] = [
-    (1, 0),
-    (1, 1),
-    (0, 1),
-    (-1, 1),
-    (-1, 0),
-    (-1, -1),
-    (0, -1),
-    (1, -1),
-    (0, 0),
-];
+/// SE, stay, as `(dx, dy)` cell offsets — the same table as `ibsr-core`'s grid world, so the
+/// two tasks can never disagree on what an action means.
+pub use ibsr_core::gridworld::MOVES;
 
 /// A scene's cells: `nx × ny` squares of side `cell_size`, cell `(0, 0)` at the origin.
 /// Cell `(i, j)` covers `[i·c, (i+1)·c] × [j·c, (j+1)·c]`.
@@ -101,8 +92,8 @@ impl CellGrid {
     /// would leave the grid.
     pub fn neighbour(&self, i: usize, j: usize, m: usize) -> Option<(usize, usize)> {
         let (dx, dy) = *MOVES.get(m)?;
-        let ni = i as i64 + i64::from(dx);
-        let nj = j as i64 + i64::from(dy);
+        let ni = i as i64 + dx;
+        let nj = j as i64 + dy;
         (ni >= 0 && nj >= 0 && (ni as usize) < self.nx && (nj as usize) < self.ny)
             .then_some((ni as usize, nj as usize))
     }

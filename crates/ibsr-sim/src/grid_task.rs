@@ -15,7 +15,7 @@ use crate::sonar::SonarNoise;
 use crate::world::PhysicsConfig;
 
 /// Names of the grid task's actions, in index order.
-pub const GRID_ACTION_NAMES: [&str; 9] = ["E", "NE", "N", "NW", "W", "SW", "S", "SE", "stay"];
+pub const GRID_ACTION_NAMES: [&str; 9] = ibsr_core::gridworld::MOVE_NAMES;
 
 /// Configuration of the [`GridTask`]. `Default` = the values used for the paper's experiment.
 /// Deserialises from JSON or TOML with unknown keys rejected and missing keys defaulted.
@@ -284,8 +284,8 @@ impl GridTask {
         let (dx, dy) = MOVES[action];
         let c = self.cells.cell_size();
         [
-            (i as f64 + 0.5 + f64::from(dx)) * c,
-            (j as f64 + 0.5 + f64::from(dy)) * c,
+            (i as f64 + 0.5 + dx as f64) * c,
+            (j as f64 + 0.5 + dy as f64) * c,
         ]
     }
 
