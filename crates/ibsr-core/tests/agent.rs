@@ -536,21 +536,12 @@ impl Env for Truncating {
     }
 }
 
-/// Regression: after the environment truncated an episode and was reset, the recorded
-/// trajectory did not get the new start (a restart at the goal does get it), so the positions
-/// after it were not where the robot was: the jump back to the start vanished and
-/// `positions`/`states` no longer matched the actions. Every restart, whatever its cause, now
-/// appends the new start.
-#[test]
-fn issue_truncation_restarts_were_missing_from_the_trajectory() {
-    let grid = GridWorld::parse("S....\n.....\n....G").unwrap();
-    let start = {
-        let mut g = grid.clone();
-        g.reset(0).unwrap();
-        (g.position(), g.state_space().index(&g.start()).unwrap())
-    };
+const TRUNCATED_GRID: &str = "S....\n.....\n....G";
+
+/// 12 steps of Q-SR on a grid world whose environment truncates every 4 steps, trajectory on.
+fn truncated_every_4_steps_run() -> ibsr_core::train::RunRecord {
     let mut env = Truncating {
-        grid,
+        grid: GridWorld::parse(TRUNCATED_GRID).unwrap(),
         every: 4,
         steps: 0,
     };
@@ -558,7 +549,22 @@ fn issue_truncation_restarts_were_missing_from_the_trajectory() {
     let mut tc = short(1, 12);
     tc.goal_mode = GoalMode::Continue;
     tc.record_trajectory = true;
-    let rec = train(&mut env, &mut agent, &tc, 5).unwrap();
+    train(&mut env, &mut agent, &tc, 5).unwrap()
+}
+
+/// Regression: after the environment truncated an episode and was reset, the recorded
+/// trajectory did not get the new start (a restart at the goal does get it), so the positions
+/// after it were not where the robot was: the jump back to the start vanished and
+/// `positions`/`states` no longer matched the actions. Every restart, whatever its cause, now
+/// appends the new start.
+#[test]
+fn issue_truncation_restarts_were_missing_from_the_trajectory() {
+    let start = {
+        let mut g = GridWorld::parse(TRUNCATED_GRID).unwrap();
+        g.reset(0).unwrap();
+        (g.position(), g.state_space().index(&g.start()).unwrap())
+    };
+    let rec = truncated_every_4_steps_run();
     let traj = &rec.trajectories.as_ref().unwrap()[0];
     // Start, then per step the position reached; after steps 4, 8 and 12 the new start.
     assert_eq!(traj.actions.len(), 12);
@@ -575,17 +581,7 @@ fn issue_truncation_restarts_were_missing_from_the_trajectory() {
 /// view has exactly one row per step plus the start, the start again after each restart.
 #[test]
 fn issue_restart_trajectories_were_misaligned_with_steps() {
-    let grid = GridWorld::parse("S....\n.....\n....G").unwrap();
-    let mut env = Truncating {
-        grid,
-        every: 4,
-        steps: 0,
-    };
-    let mut agent = Agent::new(&AgentConfig::q_sr(), env.state_space(), 9, 5).unwrap();
-    let mut tc = short(1, 12);
-    tc.goal_mode = GoalMode::Continue;
-    tc.record_trajectory = true;
-    let rec = train(&mut env, &mut agent, &tc, 5).unwrap();
+    let rec = truncated_every_4_steps_run();
     let traj = &rec.trajectories.as_ref().unwrap()[0];
     let aligned: Vec<[f64; 2]> = traj.after_each_step().collect();
     assert_eq!(aligned.len(), traj.actions.len() + 1);
