@@ -343,6 +343,21 @@ pub fn train<E: Env + ?Sized>(
         let mut latched: Option<f64> = None;
         let mut sum = 0.0;
         let mut a = act!(s);
+        // Back to the start inside the episode (a goal restart or an environment truncation):
+        // the next state and action come from a fresh reset, recorded as a restart entry.
+        macro_rules! restart {
+            () => {{
+                s = timed(on, &mut t_env, || env.reset(seeds.next_u64()))?;
+                agent.state_space().check_state(s)?;
+                position = env.position();
+                a = act!(s);
+                if config.record_trajectory {
+                    trajectory.restarts.push(trajectory.positions.len());
+                    trajectory.positions.push(position);
+                    trajectory.states.push(s);
+                }
+            }};
+        }
 
         for t in 0..n_steps {
             let r = match latched {
@@ -383,17 +398,7 @@ pub fn train<E: Env + ?Sized>(
                             GoalMode::Latch { steps } if goal_streak > steps => {
                                 latched = Some(tr.reward);
                             }
-                            GoalMode::Restart => {
-                                s = timed(on, &mut t_env, || env.reset(seeds.next_u64()))?;
-                                agent.state_space().check_state(s)?;
-                                position = env.position();
-                                a = act!(s);
-                                if config.record_trajectory {
-                                    trajectory.restarts.push(trajectory.positions.len());
-                                    trajectory.positions.push(position);
-                                    trajectory.states.push(s);
-                                }
-                            }
+                            GoalMode::Restart => restart!(),
                             _ => {
                                 s = s_next;
                                 a = act!(s);
@@ -419,15 +424,7 @@ pub fn train<E: Env + ?Sized>(
                             // A time limit inside the environment: learned with bootstrap
                             // above, then the environment starts over.
                             agent.end_trajectory();
-                            s = timed(on, &mut t_env, || env.reset(seeds.next_u64()))?;
-                            agent.state_space().check_state(s)?;
-                            position = env.position();
-                            a = act!(s);
-                            if config.record_trajectory {
-                                trajectory.restarts.push(trajectory.positions.len());
-                                trajectory.positions.push(position);
-                                trajectory.states.push(s);
-                            }
+                            restart!();
                         }
                     }
                     tr.reward
