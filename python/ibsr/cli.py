@@ -30,7 +30,7 @@ __all__ = [
 #: chosen so the whole default experiment (2 scenes x 3 learners, 6 x 3600 steps per run)
 #: takes about a minute on 2 cores (measured; see the README). The wheels task is far
 #: slower per run: its learners rarely latch at the goal early, so most steps are simulated.
-DEFAULT_RUNS = {"grid": 80, "wheels": 6, "gridworld": 100}
+DEFAULT_RUNS = {"grid": 128, "wheels": 16, "gridworld": 100}
 
 _TASKS = ("grid", "wheels", "gridworld")
 _GOAL_MODES = ("latch", "restart", "continue")
