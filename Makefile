@@ -32,10 +32,9 @@ py-lint:
 stubtest:
 	$(PYTHON) -m mypy.stubtest ibsr._core --allowlist .ci/stubtest-allowlist.txt
 
-# The package's public layer type-checks against the stubs (the experiment modules are
-# checked by their tests).
+# The whole package type-checks against the stubs.
 typecheck:
-	$(PYTHON) -m mypy python/ibsr/__init__.py python/ibsr/envs.py
+	$(PYTHON) -m mypy python/ibsr
 
 # --workspace includes ibsr-py (a library without Rust tests) so that features unify exactly
 # as in the extension build above: the second build of rapier2d is then a no-op.

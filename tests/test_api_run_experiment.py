@@ -1,5 +1,9 @@
 """ibsr.run_experiment: parallel seeded runs in Rust, one dict of NumPy arrays per run."""
 
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 
@@ -73,6 +77,28 @@ def test_agent_params_and_progress():
     )
     assert sorted(seen) == [1, 2, 3, 4]
     assert "trajectory" not in runs[0]
+
+
+def test_issue_progress_callback_releasing_the_gil_deadlocked():
+    # The bindings held a mutex while calling the callback; a callback that gives up the GIL
+    # (here time.sleep, in real use any I/O) let another worker take the GIL and wait on that
+    # mutex for ever. Run in a subprocess so that a regression fails on the timeout, not hangs.
+    code = textwrap.dedent(
+        """
+        import time, ibsr
+        seen = []
+        def slow(finished):
+            time.sleep(0.02)
+            seen.append(finished)
+        ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=16, seed=0, episodes=1,
+                            steps=20, threads=2, progress=slow)
+        assert sorted(seen) == list(range(1, 17)), seen
+        print("ok")
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "ok"
 
 
 def test_progress_exceptions_propagate():

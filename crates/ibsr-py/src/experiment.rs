@@ -2,6 +2,7 @@
 //! parallel in Rust with the GIL released.
 
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ibsr_core::train::run_many_with_progress;
 use pyo3::prelude::*;
@@ -69,15 +70,22 @@ pub fn run_experiment<'py>(
     let spec = TaskSpec::new(task, scene, params_json(py, task_params)?);
     spec.build().map_err(build_err)?; // check once, with the error's own Python type
 
+    // The callback runs with no lock held: Python code may release the GIL at any time (I/O,
+    // the interpreter's thread switch), and a worker waiting on a lock while holding the GIL
+    // would then deadlock with it. The lock only guards storing the first error.
+    let callback_failed = AtomicBool::new(false);
     let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
     let report = |finished: usize| {
-        if let Some(callback) = &progress {
+        if let Some(callback) = &progress
+            && !callback_failed.load(Ordering::Acquire)
+        {
             Python::attach(|py| {
-                let mut error = callback_error.lock().unwrap_or_else(|p| p.into_inner());
-                if error.is_none()
-                    && let Err(e) = callback.call1(py, (finished,))
-                {
-                    *error = Some(e);
+                if let Err(e) = callback.call1(py, (finished,)) {
+                    let mut error = callback_error.lock().unwrap_or_else(|p| p.into_inner());
+                    if error.is_none() {
+                        *error = Some(e);
+                    }
+                    callback_failed.store(true, Ordering::Release);
                 }
             });
         }
