@@ -132,6 +132,20 @@ impl Navigation {
         &self.scene
     }
 
+    /// The scene with the robot, its current sonar cones and the trajectory since the last
+    /// reset: what both tasks draw for Gymnasium's `rgb_array` rendering.
+    pub fn render(&self, options: &crate::render::RenderOptions) -> crate::render::Image {
+        crate::render::render_rgb(
+            &self.scene,
+            options,
+            &crate::render::Overlay {
+                robot: Some(self.world.pose()),
+                sonar: Some(self.sonar()),
+                trajectory: self.trajectory(),
+            },
+        )
+    }
+
     pub fn sonar(&self) -> &[f64; N_SONARS] {
         &self.sonar
     }

@@ -212,16 +212,7 @@ impl WheelsTask {
     /// Draws the scene with the robot, its current sonar cones and the trajectory since the
     /// last reset (for Gymnasium's `rgb_array` rendering).
     pub fn render(&self, options: &crate::render::RenderOptions) -> crate::render::Image {
-        let sonar = self.sonar();
-        crate::render::render_rgb(
-            self.scene(),
-            options,
-            &crate::render::Overlay {
-                robot: Some(self.pose()),
-                sonar: Some(&sonar),
-                trajectory: self.trajectory(),
-            },
-        )
+        self.nav.render(options)
     }
 
     /// The underlying world (read-only).
