@@ -2,7 +2,6 @@
 //! parallel in Rust with the GIL released.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use ibsr_core::train::run_many_with_progress;
 use pyo3::prelude::*;
@@ -72,20 +71,17 @@ pub fn run_experiment<'py>(
 
     // The callback runs with no lock held: Python code may release the GIL at any time (I/O,
     // the interpreter's thread switch), and a worker waiting on a lock while holding the GIL
-    // would then deadlock with it. The lock only guards storing the first error.
-    let callback_failed = AtomicBool::new(false);
+    // would then deadlock with it. The lock is only taken to read or store the first error.
     let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
+    let first_error = || callback_error.lock().unwrap_or_else(|p| p.into_inner());
     let report = |finished: usize| {
-        if let Some(callback) = &progress
-            && !callback_failed.load(Ordering::Acquire)
-        {
+        if let Some(callback) = &progress {
             Python::attach(|py| {
+                if first_error().is_some() {
+                    return; // the guard is dropped before the call below
+                }
                 if let Err(e) = callback.call1(py, (finished,)) {
-                    let mut error = callback_error.lock().unwrap_or_else(|p| p.into_inner());
-                    if error.is_none() {
-                        *error = Some(e);
-                    }
-                    callback_failed.store(true, Ordering::Release);
+                    first_error().get_or_insert(e);
                 }
             });
         }
