@@ -77,6 +77,10 @@ pub enum Error {
     /// A configuration (JSON) could not be parsed.
     #[error("invalid configuration: {0}")]
     InvalidConfig(String),
+    /// The caller's cancel flag was set while runs were in progress (Ctrl-C): the run
+    /// stopped between two steps, and its partial record was dropped.
+    #[error("cancelled: the runs were stopped before they finished")]
+    Cancelled,
 }
 
 /// `Result` with [`Error`] as its error type.

@@ -71,4 +71,7 @@ pub use evaluate::{Episode, Policy, evaluate};
 pub use learner::{QLearning, Step, TraceMode, TrueOnlineSarsa};
 pub use rng::Rng;
 pub use space::{Discretiser, StateSpace};
-pub use train::{GoalMode, RunRecord, TrainConfig, run_many, run_range_with_progress, train};
+pub use train::{
+    GoalMode, RunRecord, TrainConfig, run_many, run_range_cancellable, run_range_with_progress,
+    train, train_cancellable,
+};

@@ -1,6 +1,6 @@
 //! The training loop and the run record (docs/design.md §7), and independent runs in parallel.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -332,6 +332,19 @@ pub fn train<E: Env + ?Sized>(
     config: &TrainConfig,
     seed: u64,
 ) -> Result<RunRecord> {
+    train_cancellable(env, agent, config, seed, &AtomicBool::new(false))
+}
+
+/// [`train`] that stops with [`Error::Cancelled`] at the first step after `cancel` is set
+/// (docs/design.md §9: Ctrl-C takes effect within one environment step, not one run). The
+/// flag is only read: a run that is not cancelled gives exactly [`train`]'s record.
+pub fn train_cancellable<E: Env + ?Sized>(
+    env: &mut E,
+    agent: &mut Agent,
+    config: &TrainConfig,
+    seed: u64,
+    cancel: &AtomicBool,
+) -> Result<RunRecord> {
     config.validate()?;
     check_env_fits(env, agent)?;
     let on = config.measure_time;
@@ -405,6 +418,10 @@ pub fn train<E: Env + ?Sized>(
         }
 
         for t in 0..n_steps {
+            // One relaxed load per step: nothing next to a simulated step.
+            if cancel.load(Ordering::Relaxed) {
+                return Err(Error::Cancelled);
+            }
             let r = match latched {
                 Some(r) => r,
                 None => {
@@ -538,10 +555,33 @@ pub fn run_one<E: Env>(
     agent_config: &AgentConfig,
     train_config: &TrainConfig,
 ) -> Result<RunRecord> {
+    run_one_cancellable(
+        run,
+        base_seed,
+        make_env,
+        agent_config,
+        train_config,
+        &AtomicBool::new(false),
+    )
+}
+
+/// [`run_one`] that stops with [`Error::Cancelled`] once `cancel` is set (see
+/// [`train_cancellable`]).
+fn run_one_cancellable<E: Env>(
+    run: usize,
+    base_seed: u64,
+    make_env: &(impl Fn(usize) -> Result<E> + ?Sized),
+    agent_config: &AgentConfig,
+    train_config: &TrainConfig,
+    cancel: &AtomicBool,
+) -> Result<RunRecord> {
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
     let (train_seed, agent_seed) = run_seeds(base_seed, run);
     let mut env = make_env(run)?;
     let mut agent = Agent::new(agent_config, env.state_space(), env.n_actions(), agent_seed)?;
-    train(&mut env, &mut agent, train_config, train_seed)
+    train_cancellable(&mut env, &mut agent, train_config, train_seed, cancel)
 }
 
 /// Runs `n_runs` independent seeded runs on a rayon pool of `threads` threads of its own (0:
@@ -595,6 +635,47 @@ pub fn run_range_with_progress<E: Env>(
     train_config: &TrainConfig,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<RunRecord>> {
+    run_range_cancellable(
+        runs,
+        base_seed,
+        threads,
+        make_env,
+        agent_config,
+        train_config,
+        progress,
+        &AtomicBool::new(false),
+    )
+}
+
+/// [`run_range_with_progress`] that stops once `cancel` is set: runs not yet started are
+/// skipped, runs in progress stop at their next step (see [`train_cancellable`]), and the
+/// result is [`Error::Cancelled`] (unless a run failed first, by run index). The flag is
+/// only read, so records of a batch that is not cancelled are exactly those of
+/// [`run_range_with_progress`].
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use ibsr_core::{AgentConfig, Error, TrainConfig, gridworld::GridWorld};
+/// use ibsr_core::train::run_range_cancellable;
+///
+/// let env = |_run: usize| GridWorld::parse("S....\n.....\n....G");
+/// let config = TrainConfig { episodes: 2, steps_per_episode: 60, ..TrainConfig::paper() };
+/// let agent = AgentConfig::tosl_ibsr();
+/// let cancelled = AtomicBool::new(true);
+/// let result = run_range_cancellable(0..4, 7, 2, env, &agent, &config, &|_| {}, &cancelled);
+/// assert!(matches!(result, Err(Error::Cancelled)));
+/// ```
+#[allow(clippy::too_many_arguments)]
+pub fn run_range_cancellable<E: Env>(
+    runs: std::ops::Range<usize>,
+    base_seed: u64,
+    threads: usize,
+    make_env: impl Fn(usize) -> Result<E> + Sync,
+    agent_config: &AgentConfig,
+    train_config: &TrainConfig,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Vec<RunRecord>> {
     let (first_run, n_runs) = (runs.start, runs.len());
     agent_config.validate()?;
     train_config.validate()?;
@@ -615,12 +696,13 @@ pub fn run_range_with_progress<E: Env>(
         (0..n_runs)
             .into_par_iter()
             .map(|i| {
-                let record = run_one(
+                let record = run_one_cancellable(
                     first_run + i,
                     base_seed,
                     &make_env,
                     agent_config,
                     train_config,
+                    cancel,
                 );
                 progress(finished.fetch_add(1, Ordering::Relaxed) + 1);
                 record
