@@ -361,7 +361,7 @@ def test_max_episode_steps_from_a_numpy_integer_truncates_there():
 
 def test_the_native_batch_refuses_a_second_thread_with_a_typed_error():
     # ibsr._core.VecTask without the Python env's lock: a call while another thread's step
-    # runs (GIL released) is refused with EnvError and changes nothing.
+    # runs (GIL released) is refused with BusyError and changes nothing.
     n = 512
     params = {"step_duration": 0.05}
     shared = ibsr._core.VecTask(n, "maze4x4", "wheels", params, 3)
@@ -384,7 +384,7 @@ def test_the_native_batch_refuses_a_second_thread_with_a_typed_error():
         try:
             shared.step(actions, seeds)
             steps["main"] += 1
-        except ibsr.EnvError as e:
+        except ibsr.BusyError as e:
             refused.append(e)
         except Exception as e:  # reported below
             other.append(e)

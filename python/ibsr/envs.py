@@ -28,7 +28,7 @@ from gymnasium import spaces
 
 from ibsr import _core
 
-__all__ = ["ENV_IDS", "EPISODE_STEPS", "NavigationEnv", "register_envs"]
+__all__ = ["ENV_IDS", "EPISODE_STEPS", "NavigationEnv", "checked_action", "register_envs"]
 
 #: (id, scene, task kind) of every registered environment.
 ENV_IDS: tuple[tuple[str, str, str], ...] = (
@@ -49,6 +49,31 @@ def check_render_mode(render_mode: str | None, modes: Sequence[str]) -> None:
         raise _core.InvalidParameterError(
             f"invalid parameter `render_mode` = {render_mode!r}: must be one of {[None, *modes]}"
         )
+
+
+def checked_action(action: object, n_actions: int) -> int:
+    """``action`` as an int if it is what ``Discrete(n_actions)`` holds: a Python or NumPy
+    integer (or a 0-d integer array); a bool, float, str or anything else is an
+    ``ibsr.InvalidTypeError`` (an ``InvalidParameterError``, ``ValueError`` and
+    ``TypeError``), not truncated or parsed. The range is checked by the task
+    (``ActionOutOfRangeError``), whatever the integer's size.
+
+    >>> checked_action(np.int64(3), 9)
+    3
+    >>> checked_action(2.9, 9)
+    Traceback (most recent call last):
+    ...
+    ibsr.InvalidTypeError: invalid parameter `action` = 2.9: must be an integer of Discrete(9)
+    """
+    integer = isinstance(action, int | np.integer) or (
+        isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu"
+    )
+    if not integer or isinstance(action, bool | np.bool_):
+        raise _core.InvalidTypeError(
+            f"invalid parameter `action` = {action!r}: must be an integer of "
+            f"Discrete({n_actions})"
+        )
+    return int(action)  # type: ignore[call-overload]
 
 
 class NavigationEnv(gymnasium.Env[int, int]):
@@ -117,7 +142,8 @@ class NavigationEnv(gymnasium.Env[int, int]):
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
         if self._state is None:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
-        state, reward, terminated, truncated, collision = self.task.step(int(action))
+        a = checked_action(action, self.task.n_actions)
+        state, reward, terminated, truncated, collision = self.task.step(a)
         self._state = state
         info = self._info()
         info["collision"] = collision

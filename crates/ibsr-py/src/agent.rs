@@ -9,11 +9,18 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
-use crate::convert::{f64_vector, state_index, table_to_numpy};
+use std::sync::{Mutex, MutexGuard};
+
+use crate::convert::{Int, Seed, f64_vector, state_index, table_to_numpy};
 use crate::errors::{IntoPyResult, Kind, detach_guarded, new_err};
 use crate::py_task::PyTask;
 use crate::record::record_to_dict;
 use crate::space::PyStateSpace;
+
+/// At most this many episodes per ``evaluate`` call: each keeps its result and trajectory.
+const MAX_EVAL_EPISODES: usize = 1 << 20;
+/// At most this many steps per evaluation episode (a trajectory of steps + 1 positions).
+const MAX_EVAL_STEPS: usize = 1 << 24;
 
 /// Python spellings of configuration keys that cannot be used as keyword arguments.
 const ALIASES: [(&str, &str); 1] = [("lam", "lambda")];
@@ -71,8 +78,7 @@ fn space_of(
         return Ok((space.get().inner.clone(), n_actions.unwrap_or(9)));
     }
     let task = PyTask::unwrap_env(space_or_env)?;
-    let task = task.borrow();
-    let inner = task.inner();
+    let inner = task.get().lock()?;
     Ok((
         inner.state_space().clone(),
         n_actions.unwrap_or(inner.n_actions()),
@@ -91,31 +97,47 @@ fn space_of(
 /// Step by step: ``begin_episode()`` at each episode start, ``a = act(s, heuristic)``, step the
 /// environment, ``a2 = act(s2, heuristic2)``, ``learn(s, a, r, s2, a2, terminal)``. Or
 /// ``train(env, ...)`` runs a whole run in Rust with the GIL released.
-#[pyclass(module = "ibsr._core", name = "Agent")]
+///
+/// One call at a time: a call while another thread's call on the same agent runs (``train``
+/// and ``evaluate`` release the GIL) raises ``BusyError``.
+#[pyclass(module = "ibsr._core", name = "Agent", frozen)]
 pub struct PyAgent {
-    pub inner: Agent,
+    inner: Mutex<Agent>,
+}
+
+impl PyAgent {
+    fn new_from(agent: Agent) -> Self {
+        Self {
+            inner: Mutex::new(agent),
+        }
+    }
+
+    /// The agent, or `BusyError` if another call holds it.
+    fn lock(&self) -> PyResult<MutexGuard<'_, Agent>> {
+        crate::exclusive::lock(&self.inner, "this Agent")
+    }
 }
 
 #[pymethods]
 impl PyAgent {
     #[new]
-    #[pyo3(signature = (name_or_config, space_or_env, *, n_actions = None, seed = 0, **overrides))]
+    #[pyo3(signature = (name_or_config, space_or_env, *, n_actions = None, seed = Seed(0), **overrides))]
     fn new(
         py: Python<'_>,
         name_or_config: &Bound<'_, PyAny>,
         space_or_env: &Bound<'_, PyAny>,
-        n_actions: Option<i64>,
-        seed: u64,
+        n_actions: Option<Int>,
+        seed: Seed,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let config = build_config(py, name_or_config, overrides)?;
         let n_actions = n_actions
-            .map(|n| crate::convert::count("n_actions", n))
+            .map(|n| crate::convert::count("n_actions", &n))
             .transpose()?;
         let (space, n_actions) = space_of(space_or_env, n_actions)?;
-        Ok(Self {
-            inner: Agent::new(&config, &space, n_actions, seed).py()?,
-        })
+        Ok(Self::new_from(
+            Agent::new(&config, &space, n_actions, seed.0).py()?,
+        ))
     }
 
     /// The preset names ``Agent`` accepts.
@@ -131,40 +153,50 @@ impl PyAgent {
     }
 
     /// Starts an episode: traces, temperature and the LRLE window reset; Q carries over.
-    fn begin_episode(&mut self) {
-        self.inner.begin_episode();
+    fn begin_episode(&self) -> PyResult<()> {
+        self.lock()?.begin_episode();
+        Ok(())
     }
 
     /// Cuts the eligibility traces without resetting the temperature (a restart inside an
     /// episode).
-    fn end_trajectory(&mut self) {
-        self.inner.end_trajectory();
+    fn end_trajectory(&self) -> PyResult<()> {
+        self.lock()?.end_trajectory();
+        Ok(())
     }
 
     /// Chooses an action in ``state``. ``heuristic`` holds I(s'_a) for every action (the
     /// env's ``info["heuristic"]``): required by the informed selector (tosl-ibsr), ignored
     /// otherwise.
     #[pyo3(signature = (state, heuristic = None))]
-    fn act(&mut self, state: i64, heuristic: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
-        let s = state_index(state, self.inner.state_space().n_states())?;
-        if !self.inner.uses_heuristic() {
-            return self.inner.act(s, &[]).py();
+    fn act(&self, state: Int, heuristic: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+        let (s, uses_heuristic) = {
+            let agent = self.lock()?;
+            let s = state_index(&state, agent.state_space().n_states())?;
+            (s, agent.uses_heuristic())
+        };
+        if !uses_heuristic {
+            return self.lock()?.act(s, &[]).py();
         }
-        // Fast path: a contiguous float64 array (what envs return) is read in place.
-        if let Some(view) = heuristic
+        // Fast path: a contiguous float64 array (what envs return) is read in place. Any
+        // other array-like is converted before the agent is locked: converting it may run
+        // Python code, which may call into this agent.
+        let fast = heuristic
             .and_then(|h| h.cast::<PyArray1<f64>>().ok())
             .and_then(|a| a.try_readonly().ok())
-            && let Ok(h) = view.as_slice()
-        {
-            self.check_heuristic(h.len())?;
-            return self.inner.act(s, h).py();
-        }
-        let h = match heuristic {
-            Some(h) => f64_vector("heuristic", h)?,
-            None => Vec::new(),
+            .filter(|view| view.as_slice().is_ok());
+        let converted = match (&fast, heuristic) {
+            (Some(_), _) => Vec::new(),
+            (None, Some(h)) => f64_vector("heuristic", h)?,
+            (None, None) => Vec::new(),
         };
-        self.check_heuristic(h.len())?;
-        self.inner.act(s, &h).py()
+        let h = match &fast {
+            Some(view) => view.as_slice().unwrap_or(&[]),
+            None => converted.as_slice(),
+        };
+        let mut agent = self.lock()?;
+        check_heuristic(&agent, h.len())?;
+        agent.act(s, h).py()
     }
 
     /// Learns from the transition (state, action, reward, next_state, next_action);
@@ -172,20 +204,21 @@ impl PyAgent {
     /// chose in next_state (ignored by Q-learning).
     #[pyo3(signature = (state, action, reward, next_state, next_action, terminal))]
     fn learn(
-        &mut self,
-        state: i64,
-        action: i64,
+        &self,
+        state: Int,
+        action: Int,
         reward: f64,
-        next_state: i64,
-        next_action: i64,
+        next_state: Int,
+        next_action: Int,
         terminal: bool,
     ) -> PyResult<()> {
+        let mut agent = self.lock()?;
         let step = crate::learners::step(
-            self.inner.state_space().n_states(),
-            self.inner.n_actions(),
+            agent.state_space().n_states(),
+            agent.n_actions(),
             (state, action, reward, next_state, next_action, terminal),
         )?;
-        self.inner.learn(&step).py()
+        agent.learn(&step).py()
     }
 
     /// Trains on ``env`` (an ibsr env or Task) for a whole run, in Rust with the GIL released:
@@ -196,35 +229,36 @@ impl PyAgent {
     /// ``run_experiment``). The same seeds give bit-identical results. The environment is
     /// left where the run ended: reset it before stepping it from Python again.
     #[pyo3(signature = (
-        env, episodes = 6, steps = 3600, seed = 0, goal_mode = "latch", *, latch_steps = 5,
+        env, episodes = Int::Value(6), steps = Int::Value(3600), seed = Seed(0), goal_mode = "latch", *, latch_steps = Int::Value(5),
         record_trajectory = false, measure_time = true
     ))]
     #[allow(clippy::too_many_arguments)]
     fn train<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         env: &Bound<'py, PyAny>,
-        episodes: i64,
-        steps: i64,
-        seed: u64,
+        episodes: Int,
+        steps: Int,
+        seed: Seed,
         goal_mode: &str,
-        latch_steps: i64,
+        latch_steps: Int,
         record_trajectory: bool,
         measure_time: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let config = train_config(
-            episodes,
-            steps,
+            &episodes,
+            &steps,
             goal_mode,
-            latch_steps,
+            &latch_steps,
             record_trajectory,
             measure_time,
         )?;
         let task = PyTask::unwrap_env(env)?;
-        let mut task = task.borrow_mut();
-        let task = task.inner_mut();
-        let agent = &mut self.inner;
-        let record = detach_guarded(py, || train(task, agent, &config, seed))?.py()?;
+        let mut task = task.get().lock()?;
+        let task = &mut *task;
+        let mut agent = self.lock()?;
+        let agent = &mut *agent;
+        let record = detach_guarded(py, || train(task, agent, &config, seed.0))?.py()?;
         record_to_dict(py, &record)
     }
 
@@ -234,25 +268,36 @@ impl PyAgent {
     /// the goal or after ``steps`` steps. Returns a dict of per-episode NumPy arrays
     /// ``total_reward``, ``reached_goal``, ``steps``, ``collisions``, ``path_length`` and
     /// ``trajectories`` (a list of (steps + 1, 2) position arrays).
-    #[pyo3(signature = (env, episodes = 1, steps = 3600, seed = 0, *, policy = "agent"))]
+    #[pyo3(signature = (env, episodes = Int::Value(1), steps = Int::Value(3600), seed = Seed(0), *, policy = "agent"))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         env: &Bound<'py, PyAny>,
-        episodes: i64,
-        steps: i64,
-        seed: u64,
+        episodes: Int,
+        steps: Int,
+        seed: Seed,
         policy: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
         let policy = policy.parse::<Policy>().py()?;
-        let episodes = crate::convert::count("episodes", episodes)?;
-        let steps = crate::convert::count("steps", steps)?;
+        // Every episode's result is kept (with its trajectory of up to steps + 1 positions):
+        // both are bounded before anything is allocated (docs/design.md §9).
+        let episodes = crate::convert::bounded_count("episodes", &episodes, MAX_EVAL_EPISODES)?;
+        let steps = crate::convert::bounded_count("steps", &steps, MAX_EVAL_STEPS)?;
+        if steps == 0 {
+            return Err(new_err(
+                Kind::InvalidParameter,
+                "invalid parameter `steps` = 0: must be >= 1",
+            ));
+        }
         let task = PyTask::unwrap_env(env)?;
-        let mut task = task.borrow_mut();
-        let task = task.inner_mut();
-        let agent = &self.inner;
-        let result =
-            detach_guarded(py, || evaluate(task, agent, episodes, steps, seed, policy))?.py()?;
+        let mut task = task.get().lock()?;
+        let task = &mut *task;
+        let agent = self.lock()?;
+        let agent = &*agent;
+        let result = detach_guarded(py, || {
+            evaluate(task, agent, episodes, steps, seed.0, policy)
+        })?
+        .py()?;
         let d = PyDict::new(py);
         let floats = |f: fn(&Episode) -> f64| PyArray1::from_iter(py, result.iter().map(f));
         let ints = |f: fn(&Episode) -> i64| PyArray1::from_iter(py, result.iter().map(f));
@@ -278,64 +323,60 @@ impl PyAgent {
     /// The Q table as a new float64 array of shape (n_states, n_actions).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let agent = self.lock()?;
         table_to_numpy(
             py,
-            self.inner.q(),
-            self.inner.state_space().n_states(),
-            self.inner.n_actions(),
+            agent.q(),
+            agent.state_space().n_states(),
+            agent.n_actions(),
         )
     }
 
     /// The QBIASSR bias vector of ``state`` under the current Q table.
-    fn bias<'py>(&self, py: Python<'py>, state: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let space = self.inner.state_space();
-        let s = state_index(state, space.n_states())?;
-        let mut out = vec![0.0; self.inner.n_actions()];
-        ibsr_core::select::q_bias::q_bias(
-            space,
-            self.inner.q(),
-            self.inner.n_actions(),
-            s,
-            &mut out,
-        )
-        .py()?;
+    fn bias<'py>(&self, py: Python<'py>, state: Int) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let agent = self.lock()?;
+        let space = agent.state_space();
+        let s = state_index(&state, space.n_states())?;
+        let mut out = vec![0.0; agent.n_actions()];
+        ibsr_core::select::q_bias::q_bias(space, agent.q(), agent.n_actions(), s, &mut out).py()?;
         Ok(PyArray1::from_vec(py, out))
     }
 
     /// The temperature the next selection starts from.
     #[getter]
-    fn temperature(&self) -> f64 {
-        self.inner.temperature()
+    fn temperature(&self) -> PyResult<f64> {
+        Ok(self.lock()?.temperature())
     }
 
     /// The complete configuration as a dict (pass it back to ``Agent`` to rebuild the agent).
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        config_dict(py, self.inner.config())
+        config_dict(py, self.lock()?.config())
     }
 
     /// The configuration's name (the preset's, unless overridden).
     #[getter]
-    fn name(&self) -> String {
-        self.inner.config().name.clone()
+    fn name(&self) -> PyResult<String> {
+        Ok(self.lock()?.config().name.clone())
     }
 
     /// The state space.
     #[getter]
-    fn state_space(&self) -> PyStateSpace {
-        PyStateSpace::from(self.inner.state_space())
+    fn state_space(&self) -> PyResult<PyStateSpace> {
+        Ok(PyStateSpace::from(self.lock()?.state_space()))
     }
 
     /// Number of actions.
     #[getter]
-    fn n_actions(&self) -> usize {
-        self.inner.n_actions()
+    fn n_actions(&self) -> PyResult<usize> {
+        Ok(self.lock()?.n_actions())
     }
 
     /// Writes the agent (config, Q table, RNG and episode state) to ``path`` atomically.
     /// Raises PersistError if the file cannot be written.
     fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
-        let agent = &self.inner;
+        let agent = self.lock()?;
+        let agent = &*agent;
         detach_guarded(py, || agent.save(&path))?.py()
     }
 
@@ -344,20 +385,18 @@ impl PyAgent {
     #[staticmethod]
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
         let inner = detach_guarded(py, || Agent::load(&path))?.py()?;
-        Ok(Self { inner })
+        Ok(Self::new_from(inner))
     }
 
     /// The agent in the binary format of ``save``.
-    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
-        PyBytes::new(py, &self.inner.to_bytes())
+    fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        Ok(PyBytes::new(py, &self.lock()?.to_bytes()))
     }
 
     /// An agent from the bytes of ``to_bytes``.
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        Ok(Self {
-            inner: Agent::from_bytes(data).py()?,
-        })
+        Ok(Self::new_from(Agent::from_bytes(data).py()?))
     }
 
     /// Pickling support: an agent pickles as the bytes of ``to_bytes``.
@@ -368,42 +407,43 @@ impl PyAgent {
         let from_bytes = slf.get_type().getattr("from_bytes")?;
         Ok((
             from_bytes,
-            (PyBytes::new(py, &slf.borrow().inner.to_bytes()),),
+            (PyBytes::new(py, &slf.get().lock()?.to_bytes()),),
         ))
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Agent({:?}, states={}, actions={})",
-            self.inner.config().name,
-            self.inner.state_space().n_states(),
-            self.inner.n_actions()
-        )
+        match self.inner.try_lock() {
+            Ok(agent) => format!(
+                "Agent({:?}, states={}, actions={})",
+                agent.config().name,
+                agent.state_space().n_states(),
+                agent.n_actions()
+            ),
+            Err(_) => "Agent(<in use by another call>)".to_string(),
+        }
     }
 }
 
-impl PyAgent {
-    /// ShapeMismatchError unless `len` is the number of actions.
-    fn check_heuristic(&self, len: usize) -> PyResult<()> {
-        if len != self.inner.n_actions() {
-            return Err(new_err(
-                Kind::ShapeMismatch,
-                format!(
-                    "shape mismatch for `heuristic`: expected {} values (one per action), got {len}",
-                    self.inner.n_actions()
-                ),
-            ));
-        }
-        Ok(())
+/// ShapeMismatchError unless `len` is the agent's number of actions.
+fn check_heuristic(agent: &Agent, len: usize) -> PyResult<()> {
+    if len != agent.n_actions() {
+        return Err(new_err(
+            Kind::ShapeMismatch,
+            format!(
+                "shape mismatch for `heuristic`: expected {} values (one per action), got {len}",
+                agent.n_actions()
+            ),
+        ));
     }
+    Ok(())
 }
 
 /// A validated `TrainConfig` from the Python keyword arguments.
 pub fn train_config(
-    episodes: i64,
-    steps: i64,
+    episodes: &Int,
+    steps: &Int,
     goal_mode_name: &str,
-    latch_steps: i64,
+    latch_steps: &Int,
     record_trajectory: bool,
     measure_time: bool,
 ) -> PyResult<TrainConfig> {

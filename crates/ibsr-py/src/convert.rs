@@ -2,12 +2,88 @@
 
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
+use pyo3::exceptions::PyOverflowError;
 use pyo3::prelude::*;
+use pyo3::types::PyBool;
 
 use crate::errors::{Kind, new_err};
 
-/// A state index from Python: negative values are out of range, not an `OverflowError`.
-pub fn state_index(state: i64, n_states: usize) -> PyResult<usize> {
+/// An integer argument as Python gave it, before it is checked against its range: any
+/// `int` (or object with `__index__`, such as a NumPy integer) of any size, or what it was
+/// instead. Extraction never fails, so that the checks below name the parameter: a huge
+/// value is out of range (not an `OverflowError`) and a float, str or bool is an
+/// `InvalidTypeError` (not a bare `TypeError`). Values beyond ±2^127 saturate there (only
+/// the message shows the saturated value; any range ibsr checks is far inside).
+#[derive(Debug, Clone)]
+pub enum Int {
+    /// An integer.
+    Value(i128),
+    /// Not an integer: the name of its type.
+    NotInt(String),
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Int {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let type_name = || {
+            obj.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "?".into())
+        };
+        // bool is an int subclass in Python, and NumPy's bool has `__index__`: neither is a
+        // count or an index.
+        if obj.is_instance_of::<PyBool>() || type_name() == "bool" {
+            return Ok(Int::NotInt(type_name()));
+        }
+        match obj.extract::<i128>() {
+            Ok(v) => Ok(Int::Value(v)),
+            Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => {
+                let negative = obj.lt(0i32)?;
+                Ok(Int::Value(if negative { i128::MIN } else { i128::MAX }))
+            }
+            Err(_) => Ok(Int::NotInt(type_name())),
+        }
+    }
+}
+
+impl Int {
+    /// The integer, or `InvalidTypeError` naming `name` if it was not one.
+    pub fn get(&self, name: &str) -> PyResult<i128> {
+        match self {
+            Int::Value(v) => Ok(*v),
+            Int::NotInt(t) => Err(new_err(
+                Kind::InvalidType,
+                format!("invalid parameter `{name}`: expected an integer, got {t}"),
+            )),
+        }
+    }
+}
+
+/// A seed: an integer in `[0, 2^64)`; anything else is an `InvalidParameterError` (an
+/// `InvalidTypeError` if it is not an integer), not an `OverflowError`.
+#[derive(Debug, Clone, Copy)]
+pub struct Seed(pub u64);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Seed {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let v = Int::extract(obj)?.get("seed")?;
+        u64::try_from(v).map(Seed).map_err(|_| {
+            new_err(
+                Kind::InvalidParameter,
+                format!("invalid parameter `seed` = {v}: must be an integer in [0, 2^64)"),
+            )
+        })
+    }
+}
+
+/// A state index from Python: negative or huge values are out of range, not an
+/// `OverflowError`.
+pub fn state_index(state: &Int, n_states: usize) -> PyResult<usize> {
+    let state = state.get("state")?;
     usize::try_from(state)
         .ok()
         .filter(|&s| s < n_states)
@@ -19,8 +95,10 @@ pub fn state_index(state: i64, n_states: usize) -> PyResult<usize> {
         })
 }
 
-/// An action index from Python: negative values are out of range, not an `OverflowError`.
-pub fn action_index(action: i64, n_actions: usize) -> PyResult<usize> {
+/// An action index from Python: negative or huge values are out of range, not an
+/// `OverflowError`.
+pub fn action_index(action: &Int, n_actions: usize) -> PyResult<usize> {
+    let action = action.get("action")?;
     usize::try_from(action)
         .ok()
         .filter(|&a| a < n_actions)
@@ -32,14 +110,45 @@ pub fn action_index(action: i64, n_actions: usize) -> PyResult<usize> {
         })
 }
 
-/// A non-negative count or size (`name` says which, for the message).
-pub fn count(name: &str, value: i64) -> PyResult<usize> {
-    usize::try_from(value).map_err(|_| {
+/// Index `value` of parameter `name` below `n` (`what` are the counted things, "states" or
+/// "actions"): out of range is an error of `kind` naming the parameter.
+pub fn index_below(name: &str, value: &Int, n: usize, kind: Kind, what: &str) -> PyResult<usize> {
+    let v = value.get(name)?;
+    usize::try_from(v).ok().filter(|&i| i < n).ok_or_else(|| {
         new_err(
-            Kind::InvalidParameter,
-            format!("invalid parameter `{name}` = {value}: must be >= 0"),
+            kind,
+            format!("{name} {v} out of range: there are {n} {what}"),
         )
     })
+}
+
+/// A non-negative count or size (`name` says which, for the message).
+pub fn count(name: &str, value: &Int) -> PyResult<usize> {
+    let value = value.get(name)?;
+    usize::try_from(value).map_err(|_| {
+        let expected = if value < 0 {
+            "must be >= 0".to_string()
+        } else {
+            format!("must be at most {}", usize::MAX)
+        };
+        new_err(
+            Kind::InvalidParameter,
+            format!("invalid parameter `{name}` = {value}: {expected}"),
+        )
+    })
+}
+
+/// A count of at most `limit` (what the request can need; docs/design.md §9), checked before
+/// anything of that size is allocated.
+pub fn bounded_count(name: &str, value: &Int, limit: usize) -> PyResult<usize> {
+    let n = count(name, value)?;
+    if n > limit {
+        return Err(new_err(
+            Kind::InvalidParameter,
+            format!("invalid parameter `{name}` = {n}: must be at most {limit}"),
+        ));
+    }
+    Ok(n)
 }
 
 /// Any array-like of numbers as `f64` values in C order, with its shape.

@@ -1,11 +1,12 @@
 //! The Python exception hierarchy of ibsr, and the one place Rust errors become Python ones.
 //!
 //! Every exception derives from `ibsr.IbsrError`; those that describe a bad argument also
-//! derive from `ValueError`, so `except ValueError` keeps working for callers who do not know
-//! ibsr. The classes are built once per interpreter with `type(name, bases, namespace)`,
+//! derive from `ValueError` (`TypeError` for an argument of the wrong type, `RuntimeError`
+//! for an object busy in another thread), so the usual `except` keeps working for callers
+//! who do not know ibsr. The classes are built once per interpreter with `type(name, bases, namespace)`,
 //! because an exception with two bases cannot be declared with `create_exception!`.
 
-use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyException, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
@@ -17,6 +18,8 @@ pub enum Kind {
     Ibsr,
     /// `InvalidParameterError`: a parameter outside its allowed range, or not finite.
     InvalidParameter,
+    /// `InvalidTypeError`: an argument of the wrong type (also a `TypeError`).
+    InvalidType,
     /// `StateOutOfRangeError`: a state index not below the number of states.
     StateOutOfRange,
     /// `ActionOutOfRangeError`: an action index not below the number of actions.
@@ -35,94 +38,159 @@ pub enum Kind {
     Env,
     /// `PersistError`: a saved agent that cannot be written, or read back intact.
     Persist,
+    /// `BusyError`: an object in use by another thread's call (also a `RuntimeError`).
+    Busy,
+    /// `CancelledError`: runs stopped because their cancel token was set.
+    Cancelled,
 }
 
-/// (kind, class name, value-error?, docstring) for every class, parents before children.
-const SPECS: [(Kind, &str, bool, &str); 11] = [
+/// The built-in exception a class also derives from, so that callers who do not know ibsr
+/// catch it with the usual `except`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Builtin {
+    Value,
+    Type,
+    Runtime,
+}
+
+/// One class: its kind, name, ibsr parent (None: the root), built-in second base, docstring.
+type Spec = (
+    Kind,
+    &'static str,
+    Option<Kind>,
+    Option<Builtin>,
+    &'static str,
+);
+
+/// Every class, parents before children.
+const SPECS: [Spec; 14] = [
     (
         Kind::Ibsr,
         "IbsrError",
-        false,
+        None,
+        None,
         "Base class of every error raised by ibsr.",
     ),
     (
         Kind::InvalidParameter,
         "InvalidParameterError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "A numeric parameter is outside its allowed range or not finite (the message names it).",
+    ),
+    (
+        Kind::InvalidType,
+        "InvalidTypeError",
+        Some(Kind::InvalidParameter),
+        Some(Builtin::Type),
+        "An argument of the wrong type: a float, str or bool where an integer is expected, a \
+         complex, str, bool or object array where numbers are (also a TypeError).",
     ),
     (
         Kind::StateOutOfRange,
         "StateOutOfRangeError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "A state index is negative or not below the number of states.",
     ),
     (
         Kind::ActionOutOfRange,
         "ActionOutOfRangeError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "An action index is negative or not below the number of actions.",
     ),
     (
         Kind::InvalidFeatures,
         "InvalidFeaturesError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "A feature tuple has the wrong length or a value too large for its input variable.",
     ),
     (
         Kind::StateSpaceSize,
         "StateSpaceSizeError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "A state space (or Q table) that is empty, overflows, or would not fit in memory.",
     ),
     (
         Kind::ShapeMismatch,
         "ShapeMismatchError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "An array whose shape or length does not match what it must agree with.",
     ),
     (
         Kind::Config,
         "ConfigError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "An unknown agent or task name, an unknown parameter, or a malformed configuration.",
     ),
     (
         Kind::Scene,
         "SceneError",
-        true,
+        Some(Kind::Ibsr),
+        Some(Builtin::Value),
         "A scene file that cannot be read or parsed, or that describes an impossible scene.",
     ),
     (
         Kind::Env,
         "EnvError",
-        false,
+        Some(Kind::Ibsr),
+        None,
         "An environment that could not be reset or stepped.",
     ),
     (
         Kind::Persist,
         "PersistError",
-        false,
+        Some(Kind::Ibsr),
+        None,
         "A saved agent that could not be written, or is truncated, corrupt or mismatched.",
+    ),
+    (
+        Kind::Busy,
+        "BusyError",
+        Some(Kind::Ibsr),
+        Some(Builtin::Runtime),
+        "An Agent, Task or VecTask used by another thread's call (or re-entered from a \
+         callback) while that call runs: one call at a time per object (also a RuntimeError).",
+    ),
+    (
+        Kind::Cancelled,
+        "CancelledError",
+        Some(Kind::Ibsr),
+        None,
+        "Runs stopped early because their cancel token was set (another thread was \
+         interrupted); the runs finished before that are lost with the call.",
     ),
 ];
 
 /// The created classes, indexed like [`SPECS`].
 static CLASSES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
 
+fn index_of(kind: Kind) -> usize {
+    SPECS.iter().position(|s| s.0 == kind).unwrap_or(0)
+}
+
 fn create_classes(py: Python<'_>) -> PyResult<Vec<Py<PyType>>> {
     let type_ = py.get_type::<PyType>();
     let mut classes: Vec<Py<PyType>> = Vec::with_capacity(SPECS.len());
-    for (kind, name, value_error, doc) in SPECS {
-        let bases = if kind == Kind::Ibsr {
-            PyTuple::new(py, [py.get_type::<PyException>()])?
-        } else {
-            let root = classes[0].bind(py).clone();
-            if value_error {
-                PyTuple::new(py, [root, py.get_type::<PyValueError>()])?
-            } else {
-                PyTuple::new(py, [root])?
-            }
+    for (_, name, parent, builtin, doc) in SPECS {
+        let first = match parent {
+            // Parents come first in SPECS, so the parent's class exists already.
+            Some(p) => classes
+                .get(index_of(p))
+                .map(|c| c.bind(py).clone())
+                .ok_or_else(|| PyRuntimeError::new_err(format!("{name}: parent not built")))?,
+            None => py.get_type::<PyException>(),
+        };
+        let bases = match builtin {
+            None => PyTuple::new(py, [first])?,
+            Some(Builtin::Value) => PyTuple::new(py, [first, py.get_type::<PyValueError>()])?,
+            Some(Builtin::Type) => PyTuple::new(py, [first, py.get_type::<PyTypeError>()])?,
+            Some(Builtin::Runtime) => PyTuple::new(py, [first, py.get_type::<PyRuntimeError>()])?,
         };
         let namespace = PyDict::new(py);
         namespace.set_item("__module__", "ibsr")?;
@@ -136,8 +204,10 @@ fn create_classes(py: Python<'_>) -> PyResult<Vec<Py<PyType>>> {
 /// The Python class of `kind`.
 pub fn class(py: Python<'_>, kind: Kind) -> PyResult<Bound<'_, PyType>> {
     let classes = CLASSES.get_or_try_init(py, || create_classes(py))?;
-    let i = SPECS.iter().position(|s| s.0 == kind).unwrap_or(0);
-    Ok(classes[i].bind(py).clone())
+    classes
+        .get(index_of(kind))
+        .map(|c| c.bind(py).clone())
+        .ok_or_else(|| PyRuntimeError::new_err("ibsr's exception classes are incomplete"))
 }
 
 /// A Python exception of class `kind` with `message`.
@@ -152,7 +222,7 @@ pub fn new_err(kind: Kind, message: impl Into<String>) -> PyErr {
 
 /// Adds every exception class to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    for (kind, name, _, _) in SPECS {
+    for (kind, name, _, _, _) in SPECS {
         m.add(name, class(m.py(), kind)?)?;
     }
     Ok(())
@@ -171,6 +241,7 @@ pub fn kind_of_core(e: &ibsr_core::Error) -> Kind {
         E::Env(_) => Kind::Env,
         E::Io { .. } | E::InvalidFile { .. } => Kind::Persist,
         E::InvalidConfig(_) => Kind::Config,
+        E::Cancelled => Kind::Cancelled,
         _ => Kind::Ibsr,
     }
 }
@@ -246,15 +317,18 @@ where
     T: Send,
 {
     py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
-        .map_err(|payload| {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            new_err(
-                Kind::Ibsr,
-                format!("internal error in ibsr (please report it): {what}"),
-            )
-        })
+        .map_err(|payload| panic_err(payload.as_ref()))
+}
+
+/// The `IbsrError` that stands for a caught panic (its payload is the panic's message).
+pub fn panic_err(payload: &(dyn std::any::Any + Send)) -> PyErr {
+    let what = payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into());
+    new_err(
+        Kind::Ibsr,
+        format!("internal error in ibsr (please report it): {what}"),
+    )
 }

@@ -1,16 +1,59 @@
 //! `ibsr._core.run_experiment`: many independent seeded runs of one (scene, task, agent), in
-//! parallel in Rust with the GIL released.
+//! parallel in Rust with the GIL released, and `CancelToken`, which stops them early.
 
-use std::sync::Mutex;
+/// At most this many runs per call: every record is kept until the call returns (the
+/// experiment commands split a study into chunks of a few runs).
+pub const MAX_RUNS: usize = 1 << 20;
 
-use ibsr_core::train::run_range_with_progress;
+/// How often the calling thread looks for a signal (Ctrl-C) while the runs go on.
+const SIGNAL_POLL: Duration = Duration::from_millis(100);
+
+/// A flag that stops the runs of the ``run_experiment`` calls it was passed to (as
+/// ``cancel=``) at their next simulated step; the calls then raise ``CancelledError``. Set it
+/// with ``cancel()`` from any thread, e.g. the main thread on ``KeyboardInterrupt`` while
+/// worker threads run experiments. A token stays set.
+#[pyclass(module = "ibsr._core", name = "CancelToken", frozen)]
+#[derive(Default)]
+pub struct PyCancelToken {
+    flag: Arc<AtomicBool>,
+}
+
+#[pymethods]
+impl PyCancelToken {
+    /// A token that is not set.
+    #[new]
+    fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the token: every run of a call holding it stops at its next step.
+    fn cancel(&self) {
+        self.flag.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether the token is set.
+    #[getter]
+    fn cancelled(&self) -> bool {
+        self.flag.load(Ordering::Relaxed)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("CancelToken(cancelled={})", self.cancelled())
+    }
+}
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{RecvTimeoutError, channel};
+use std::time::Duration;
+
+use ibsr_core::train::run_range_cancellable;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::agent::{build_config, train_config};
-use crate::convert::count;
-use crate::errors::build_err;
-use crate::errors::{IntoPyResult, detach_guarded};
+use crate::convert::{Int, Seed, bounded_count, count};
+use crate::errors::{IntoPyResult, build_err, panic_err};
 use crate::py_task::task_spec;
 use crate::record::record_to_dict;
 use crate::scene::scene_from_py;
@@ -24,8 +67,11 @@ use crate::scene::scene_from_py;
 /// seeds.
 ///
 /// Each run has ``episodes`` episodes of ``steps`` steps (``goal_mode`` ``"latch"``,
-/// ``"restart"`` or ``"continue"``). ``progress(finished)`` is called (holding the GIL
-/// briefly) each time a run finishes; an exception it raises is re-raised after the runs.
+/// ``"restart"`` or ``"continue"``); ``n_runs`` is at most 2^20. ``progress(finished)`` is
+/// called on the calling thread each time a run finishes; an exception it raises is re-raised
+/// after the runs. Ctrl-C (a signal seen within 0.1 s on the main thread) stops the runs at
+/// their next step and raises ``KeyboardInterrupt``; setting ``cancel`` (a ``CancelToken``)
+/// stops them likewise and raises ``CancelledError``. Either way no record is returned.
 ///
 /// Returns one dict per run, in run order: ``rewards`` and ``average_reward`` (episodes,
 /// steps) float64 (the running mean of reward from step 0 of each episode);
@@ -38,9 +84,9 @@ use crate::scene::scene_from_py;
 /// ``seed`` (int); ``agent`` (str).
 #[pyfunction]
 #[pyo3(signature = (
-    scene, task, agent, agent_params = None, *, n_runs, seed, episodes = 6, steps = 3600,
+    scene, task, agent, agent_params = None, *, n_runs, seed, episodes = Int::Value(6), steps = Int::Value(3600),
     goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
-    progress = None, first_run = 0
+    progress = None, first_run = Int::Value(0), cancel = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment<'py>(
@@ -49,67 +95,106 @@ pub fn run_experiment<'py>(
     task: &str,
     agent: &Bound<'py, PyAny>,
     agent_params: Option<&Bound<'py, PyDict>>,
-    n_runs: i64,
-    seed: u64,
-    episodes: i64,
-    steps: i64,
+    n_runs: Int,
+    seed: Seed,
+    episodes: Int,
+    steps: Int,
     goal_mode: &str,
     task_params: Option<&Bound<'py, PyDict>>,
-    threads: Option<i64>,
+    threads: Option<Int>,
     record_trajectory: bool,
     progress: Option<Py<PyAny>>,
-    first_run: i64,
+    first_run: Int,
+    cancel: Option<&Bound<'py, PyCancelToken>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let n_runs = count("n_runs", n_runs)?;
-    let first_run = count("first_run", first_run)?;
-    // Both counts come from non-negative i64s: their sum fits a 64-bit usize.
+    let n_runs = bounded_count("n_runs", &n_runs, MAX_RUNS)?;
+    // Run indices are u64 seeds' inputs: any start below 2^63 leaves room for MAX_RUNS more.
+    let first_run = bounded_count("first_run", &first_run, (1 << 63) - MAX_RUNS)?;
     let runs = first_run..first_run + n_runs;
     let threads = threads
-        .map(|t| count("threads", t))
+        .map(|t| count("threads", &t))
         .transpose()?
         .unwrap_or(0);
     let agent_config = build_config(py, agent, agent_params)?;
-    let config = train_config(episodes, steps, goal_mode, 5, record_trajectory, true)?;
+    let config = train_config(
+        &episodes,
+        &steps,
+        goal_mode,
+        &Int::Value(5),
+        record_trajectory,
+        true,
+    )?;
     let scene = scene_from_py(scene)?;
     let spec = task_spec(task, scene, task_params)?;
     spec.build().map_err(build_err)?; // check once, with the error's own Python type
+    let flag = cancel.map_or_else(Arc::default, |c| c.get().flag.clone());
 
-    // The callback runs with no lock held: Python code may release the GIL at any time (I/O,
-    // the interpreter's thread switch), and a worker waiting on a lock while holding the GIL
-    // would then deadlock with it. The lock is only taken to read or store the first error.
-    let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
-    let first_error = || callback_error.lock().unwrap_or_else(|p| p.into_inner());
-    let report = |finished: usize| {
-        if let Some(callback) = &progress {
-            Python::attach(|py| {
-                if first_error().is_some() {
-                    return; // the guard is dropped before the call below
-                }
-                if let Err(e) = callback.call1(py, (finished,)) {
-                    first_error().get_or_insert(e);
-                }
+    // The runs go on a thread of their own; this thread (which holds the callback) waits for
+    // their progress events and, at least every SIGNAL_POLL, takes the GIL to call the
+    // callback and to look for a signal: Ctrl-C sets the flag, the runs stop at their next
+    // step, and the KeyboardInterrupt is raised here (docs/design.md §9). Nothing holds a lock
+    // while Python code runs.
+    let (events, finished) = channel::<usize>();
+    let (spec, agent_config, config, cancel_flag) = (&spec, &agent_config, &config, &*flag);
+    let (outcome, interrupt, callback_error) = py.detach(move || {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(move || {
+                let events = events; // dropped when the runs end: that ends the loop below
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run_range_cancellable(
+                        runs,
+                        seed.0,
+                        threads,
+                        |_run| {
+                            spec.build()
+                                .map_err(|e| ibsr_core::Error::env(e.to_string()))
+                        },
+                        agent_config,
+                        config,
+                        &|n| {
+                            // The receiver outlives the runs: a send cannot fail.
+                            let _ = events.send(n);
+                        },
+                        cancel_flag,
+                    )
+                }))
             });
-        }
-    };
-    let records = detach_guarded(py, || {
-        run_range_with_progress(
-            runs,
-            seed,
-            threads,
-            |_run| {
-                spec.build()
-                    .map_err(|e| ibsr_core::Error::env(e.to_string()))
-            },
-            &agent_config,
-            &config,
-            &report,
-        )
-    })?
-    .py()?;
-    if let Some(e) = callback_error
-        .into_inner()
-        .unwrap_or_else(|p| p.into_inner())
-    {
+            let mut interrupt: Option<PyErr> = None;
+            let mut callback_error: Option<PyErr> = None;
+            loop {
+                let event = match finished.recv_timeout(SIGNAL_POLL) {
+                    Ok(n) => Some(n),
+                    Err(RecvTimeoutError::Timeout) => None,
+                    Err(RecvTimeoutError::Disconnected) => break,
+                };
+                if interrupt.is_some() {
+                    continue; // stopping: wait for the runs to return
+                }
+                Python::attach(|py| {
+                    if let Err(e) = py.check_signals() {
+                        cancel_flag.store(true, Ordering::Relaxed);
+                        interrupt = Some(e);
+                        return;
+                    }
+                    if let (Some(n), Some(callback), None) = (event, &progress, &callback_error)
+                        && let Err(e) = callback.call1(py, (n,))
+                    {
+                        callback_error = Some(e);
+                    }
+                });
+            }
+            let outcome = worker
+                .join()
+                .unwrap_or_else(|payload| Err(payload))
+                .map_err(|payload| panic_err(payload.as_ref()));
+            (outcome, interrupt, callback_error)
+        })
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let records = outcome?.py()?;
+    if let Some(e) = callback_error {
         return Err(e);
     }
     records.iter().map(|r| record_to_dict(py, r)).collect()

@@ -5,7 +5,9 @@ use ibsr_core::learner::{QLearning, TraceMode, TrueOnlineSarsa};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
-use crate::convert::{action_index, count, f64_table, state_index, table_to_numpy};
+use crate::convert::{
+    Int, action_index, count, f64_table, index_below, state_index, table_to_numpy,
+};
 use crate::errors::{IntoPyResult, Kind, new_err};
 
 /// The transition arguments shared by both learners and `Agent.learn`, checked and
@@ -13,30 +15,28 @@ use crate::errors::{IntoPyResult, Kind, new_err};
 pub fn step(
     n_states: usize,
     n_actions: usize,
-    (state, action, reward, next_state, next_action, terminal): (i64, i64, f64, i64, i64, bool),
+    (state, action, reward, next_state, next_action, terminal): (Int, Int, f64, Int, Int, bool),
 ) -> PyResult<Step> {
     Ok(Step {
-        state: state_index(state, n_states)?,
-        action: action_index(action, n_actions)?,
+        state: state_index(&state, n_states)?,
+        action: action_index(&action, n_actions)?,
         reward,
-        next_state: state_index(next_state, n_states)
-            .map_err(|_| out_of_range("next_state", next_state, n_states, "states"))?,
-        next_action: action_index(next_action, n_actions)
-            .map_err(|_| out_of_range("next_action", next_action, n_actions, "actions"))?,
+        next_state: index_below(
+            "next_state",
+            &next_state,
+            n_states,
+            Kind::StateOutOfRange,
+            "states",
+        )?,
+        next_action: index_below(
+            "next_action",
+            &next_action,
+            n_actions,
+            Kind::ActionOutOfRange,
+            "actions",
+        )?,
         terminal,
     })
-}
-
-fn out_of_range(name: &str, value: i64, n: usize, what: &str) -> PyErr {
-    let kind = if what == "states" {
-        Kind::StateOutOfRange
-    } else {
-        Kind::ActionOutOfRange
-    };
-    new_err(
-        kind,
-        format!("{name} {value} out of range: there are {n} {what}"),
-    )
 }
 
 /// The Python methods both learner classes share (pyo3 takes one `#[pymethods]` block per
@@ -49,11 +49,11 @@ macro_rules! learner_methods {
             #[pyo3(signature = (state, action, reward, next_state, next_action, terminal))]
             fn update(
                 &mut self,
-                state: i64,
-                action: i64,
+                state: Int,
+                action: Int,
                 reward: f64,
-                next_state: i64,
-                next_action: i64,
+                next_state: Int,
+                next_action: Int,
                 terminal: bool,
             ) -> PyResult<()> {
                 let step = step(
@@ -119,11 +119,14 @@ macro_rules! learner_methods {
 
 /// A table of `n_states × n_actions` (both counts checked) and `q0` (if given) of that shape.
 fn shape_and_q0(
-    n_states: i64,
-    n_actions: i64,
+    n_states: Int,
+    n_actions: Int,
     q0: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<(usize, usize, Option<Vec<f64>>)> {
-    let (n_s, n_a) = (count("n_states", n_states)?, count("n_actions", n_actions)?);
+    let (n_s, n_a) = (
+        count("n_states", &n_states)?,
+        count("n_actions", &n_actions)?,
+    );
     let q0 = q0.map(|q0| f64_table("q0", q0, n_s, n_a)).transpose()?;
     Ok((n_s, n_a, q0))
 }
@@ -148,8 +151,8 @@ learner_methods!(
         #[new]
         #[pyo3(signature = (n_states, n_actions, *, alpha = 0.1, gamma = 0.9, q0 = None))]
         fn new(
-            n_states: i64,
-            n_actions: i64,
+            n_states: Int,
+            n_actions: Int,
             alpha: f64,
             gamma: f64,
             q0: Option<&Bound<'_, PyAny>>,
@@ -200,25 +203,25 @@ learner_methods!(
         #[new]
         #[pyo3(signature = (
             n_states, n_actions, *, alpha = 0.1, gamma = 0.9, lam = 0.9, q0 = None,
-            trace_mode = "exact", max_states = 21, min_trace = 0.01
+            trace_mode = "exact", max_states = Int::Value(21), min_trace = 0.01
         ))]
         #[allow(clippy::too_many_arguments)]
         fn new(
-            n_states: i64,
-            n_actions: i64,
+            n_states: Int,
+            n_actions: Int,
             alpha: f64,
             gamma: f64,
             lam: f64,
             q0: Option<&Bound<'_, PyAny>>,
             trace_mode: &str,
-            max_states: i64,
+            max_states: Int,
             min_trace: f64,
         ) -> PyResult<Self> {
             let (n_s, n_a, q0) = shape_and_q0(n_states, n_actions, q0)?;
             let mode = match trace_mode {
                 "exact" => TraceMode::Exact,
                 "truncated" => TraceMode::Truncated {
-                    max_states: count("max_states", max_states)?,
+                    max_states: count("max_states", &max_states)?,
                     min_trace,
                 },
                 other => {
@@ -242,9 +245,9 @@ learner_methods!(
         }
 
         /// The eligibility trace e(state, action).
-        fn trace(&self, state: i64, action: i64) -> PyResult<f64> {
-            let s = state_index(state, self.inner.n_states())?;
-            let a = action_index(action, self.inner.n_actions())?;
+        fn trace(&self, state: Int, action: Int) -> PyResult<f64> {
+            let s = state_index(&state, self.inner.n_states())?;
+            let a = action_index(&action, self.inner.n_actions())?;
             Ok(self.inner.trace(s, a))
         }
 

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 mod agent;
 mod convert;
 mod errors;
+mod exclusive;
 mod experiment;
 mod learners;
 mod py_task;
@@ -24,6 +25,7 @@ mod vec_env;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    load_numpy_api(m.py())?;
     errors::register(m)?;
     m.add_class::<space::PyStateSpace>()?;
     m.add_class::<learners::PyQLearning>()?;
@@ -34,5 +36,37 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_task::PyTask>()?;
     m.add_class::<vec_env::PyVecTask>()?;
     m.add_function(wrap_pyfunction!(experiment::run_experiment, m)?)?;
+    m.add_class::<experiment::PyCancelToken>()?;
     Ok(())
+}
+
+/// Loads NumPy's C API now, while the module is imported: the `numpy` crate loads it on
+/// first use and panics if that fails, which it does when the import it runs is interrupted
+/// (a Ctrl-C during the first `run_experiment` of a process became a `PanicException`).
+/// The imports are done here first, so that an interrupt is raised as the
+/// `KeyboardInterrupt` it is; then the first array, with the API cached by those imports.
+fn load_numpy_api(py: Python<'_>) -> PyResult<()> {
+    let numpy = py.import("numpy")?;
+    py.import("numpy.lib")?;
+    let major: u32 = numpy
+        .getattr("__version__")?
+        .extract::<String>()?
+        .split('.')
+        .next()
+        .and_then(|m| m.parse().ok())
+        .unwrap_or(2);
+    py.import(if major >= 2 {
+        "numpy._core.multiarray"
+    } else {
+        "numpy.core.multiarray"
+    })?;
+    std::panic::catch_unwind(|| {
+        numpy::PyArray1::<f64>::zeros(py, 0, false);
+    })
+    .map_err(|payload| {
+        pyo3::exceptions::PyImportError::new_err(format!(
+            "ibsr cannot use NumPy's C API: {}",
+            errors::panic_err(payload.as_ref())
+        ))
+    })
 }

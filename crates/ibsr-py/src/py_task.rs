@@ -5,9 +5,11 @@ use ibsr_core::gridworld::GridWorld;
 use ibsr_sim::Scene;
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
-use crate::convert::{action_index, vector_to_numpy};
+use std::sync::{Mutex, MutexGuard};
+
+use crate::convert::{Int, Seed, action_index, vector_to_numpy};
 use ibsr_sim::{AnyTask, TaskKind, TaskSpec};
 
 use crate::errors::{IntoPyResult, Kind, build_err, detach_guarded, new_err};
@@ -26,20 +28,36 @@ use crate::space::PyStateSpace;
 /// ``reset(seed)`` returns the start state; ``step(action)`` returns
 /// ``(next_state, reward, terminated, truncated, collision)``; ``heuristic()`` the cost
 /// I(s'_a) (metres to the goal from each action's predicted next position).
-#[pyclass(module = "ibsr._core", name = "Task")]
+///
+/// One call at a time: a call while another thread's call on the same task runs raises
+/// ``BusyError``. A task pickles (and copies) as the recipe it was built from: the copy is a
+/// new task of the same kind, scene and configuration, before its first ``reset``.
+#[pyclass(module = "ibsr._core", name = "Task", frozen)]
 pub struct PyTask {
-    inner: AnyTask,
+    inner: Mutex<AnyTask>,
+    recipe: Recipe,
+}
+
+/// What a task was built from, so that it can be built again (pickling, ``copy``).
+enum Recipe {
+    /// ``Task(scene, task, params)``: `params` as given (None: every default).
+    Spec {
+        scene: Scene,
+        kind: &'static str,
+        params: Option<Py<PyDict>>,
+    },
+    /// ``Task.gridworld(text, cell_size, reward)``.
+    GridWorld {
+        text: String,
+        cell_size: f64,
+        reward: f64,
+    },
 }
 
 impl PyTask {
-    /// The task.
-    pub fn inner(&self) -> &AnyTask {
-        &self.inner
-    }
-
-    /// The task, mutably.
-    pub fn inner_mut(&mut self) -> &mut AnyTask {
-        &mut self.inner
+    /// The task, or `BusyError` if another call holds it.
+    pub fn lock(&self) -> PyResult<MutexGuard<'_, AnyTask>> {
+        crate::exclusive::lock(&self.inner, "this Task")
     }
 
     /// The Task behind `value`: a Task itself, or an ibsr Gymnasium env (wrappers are
@@ -80,8 +98,19 @@ impl PyTask {
             Some(s) => scene_from_py(s)?,
             None => Scene::builtin("maze4x4").py()?,
         };
-        let inner = task_spec(task, scene, params)?.build().map_err(build_err)?;
-        Ok(Self { inner })
+        let spec = task_spec(task, scene.clone(), params)?;
+        let inner = spec.build().map_err(build_err)?;
+        let kind = inner.kind().name();
+        // A copy of the overrides: the caller may change their dict afterwards.
+        let params = params.map(|p| p.copy().map(Bound::unbind)).transpose()?;
+        Ok(Self {
+            inner: Mutex::new(inner),
+            recipe: Recipe::Spec {
+                scene,
+                kind,
+                params,
+            },
+        })
     }
 
     /// The task kinds the constructor accepts.
@@ -93,7 +122,7 @@ impl PyTask {
     /// Core's grid world from a text map (see the class docstring); cells of ``cell_size``
     /// metres, reward +``reward`` at the goal and -``reward`` for bumping into a wall.
     #[staticmethod]
-    #[pyo3(signature = (text, *, cell_size = 0.5, reward = 10.0))]
+    #[pyo3(signature = (text, cell_size = 0.5, reward = 10.0))]
     fn gridworld(text: &str, cell_size: f64, reward: f64) -> PyResult<Self> {
         let world = GridWorld::parse(text)
             .py()?
@@ -102,47 +131,81 @@ impl PyTask {
             .with_reward(reward)
             .py()?;
         Ok(Self {
-            inner: AnyTask::GridWorld {
+            inner: Mutex::new(AnyTask::GridWorld {
                 world: Box::new(world),
                 scene: None,
+            }),
+            recipe: Recipe::GridWorld {
+                text: text.to_string(),
+                cell_size,
+                reward,
             },
         })
     }
 
+    /// Pickling support (``copy.copy`` and ``copy.deepcopy`` use it too): the constructor
+    /// call that builds this task again, before its first reset.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        match &slf.get().recipe {
+            Recipe::Spec {
+                scene,
+                kind,
+                params,
+            } => {
+                let scene = Bound::new(py, PyScene::from(scene.clone()))?;
+                let params = params.as_ref().map(|p| p.bind(py).copy()).transpose()?;
+                let args = (scene, *kind, params).into_pyobject(py)?;
+                PyTuple::new(py, [slf.get_type().into_any(), args.into_any()])
+            }
+            Recipe::GridWorld {
+                text,
+                cell_size,
+                reward,
+            } => {
+                let args = (text.as_str(), *cell_size, *reward).into_pyobject(py)?;
+                let gridworld = slf.get_type().getattr("gridworld")?;
+                PyTuple::new(py, [gridworld, args.into_any()])
+            }
+        }
+    }
+
     /// ``"gridworld"``, ``"grid"`` or ``"wheels"``.
     #[getter]
-    fn kind(&self) -> &'static str {
-        self.inner.kind().name()
+    fn kind(&self) -> PyResult<&'static str> {
+        Ok(self.lock()?.kind().name())
     }
 
     /// The factored state space.
     #[getter]
-    fn state_space(&self) -> PyStateSpace {
-        PyStateSpace::from(self.inner.state_space())
+    fn state_space(&self) -> PyResult<PyStateSpace> {
+        Ok(PyStateSpace::from(self.lock()?.state_space()))
     }
 
     /// Number of states.
     #[getter]
-    fn n_states(&self) -> usize {
-        self.inner.state_space().n_states()
+    fn n_states(&self) -> PyResult<usize> {
+        Ok(self.lock()?.state_space().n_states())
     }
 
     /// Number of discrete actions.
     #[getter]
-    fn n_actions(&self) -> usize {
-        self.inner.n_actions()
+    fn n_actions(&self) -> PyResult<usize> {
+        Ok(self.lock()?.n_actions())
     }
 
     /// Starts an episode (all its randomness derives from ``seed``); returns the state.
-    fn reset(&mut self, py: Python<'_>, seed: u64) -> PyResult<usize> {
-        let inner = &mut self.inner;
-        detach_guarded(py, || inner.reset(seed))?.py()
+    fn reset(&self, py: Python<'_>, seed: Seed) -> PyResult<usize> {
+        let mut guard = self.lock()?;
+        let inner = &mut *guard;
+        detach_guarded(py, || inner.reset(seed.0))?.py()
     }
 
     /// Executes ``action``: ``(next_state, reward, terminated, truncated, collision)``.
-    fn step(&mut self, py: Python<'_>, action: i64) -> PyResult<(usize, f64, bool, bool, bool)> {
-        let a = action_index(action, self.inner.n_actions())?;
-        let t = match &mut self.inner {
+    fn step(&self, py: Python<'_>, action: Int) -> PyResult<(usize, f64, bool, bool, bool)> {
+        let mut guard = self.lock()?;
+        let a = action_index(&action, guard.n_actions())?;
+        let t = match &mut *guard {
             // A grid-world step takes nanoseconds: releasing the GIL would cost more.
             AnyTask::GridWorld { world, .. } => world.step(a).py()?,
             // A physical step simulates up to seconds of robot time: let other threads run.
@@ -159,50 +222,51 @@ impl PyTask {
 
     /// I(s'_a) for every action: metres from each action's predicted next position to the
     /// goal.
-    fn heuristic<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn heuristic<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let inner = self.lock()?;
         let mut out = [0.0; 16];
-        let n = self.inner.n_actions();
-        if n <= out.len() {
-            self.inner.heuristic(&mut out[..n]);
-            return vector_to_numpy(py, &out[..n]);
+        let n = inner.n_actions();
+        if let Some(out) = out.get_mut(..n) {
+            inner.heuristic(out);
+            return Ok(vector_to_numpy(py, out));
         }
         let mut out = vec![0.0; n];
-        self.inner.heuristic(&mut out);
-        vector_to_numpy(py, &out)
+        inner.heuristic(&mut out);
+        Ok(vector_to_numpy(py, &out))
     }
 
     /// The robot's position ``(x, y)`` in metres.
     #[getter]
-    fn position(&self) -> (f64, f64) {
-        let [x, y] = self.inner.position();
-        (x, y)
+    fn position(&self) -> PyResult<(f64, f64)> {
+        let [x, y] = self.lock()?.position();
+        Ok((x, y))
     }
 
     /// The robot's pose ``(x, y, theta)`` (metres, radians), or None for the grid world.
     #[getter]
-    fn pose(&self) -> Option<(f64, f64, f64)> {
-        self.inner.pose().map(|p| (p.x, p.y, p.theta))
+    fn pose(&self) -> PyResult<Option<(f64, f64, f64)>> {
+        Ok(self.lock()?.pose().map(|p| (p.x, p.y, p.theta)))
     }
 
     /// The 16 sonar readings (metres, capped at the 1 m range), or None for the grid world.
-    fn sonar<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.inner.sonar().map(|s| vector_to_numpy(py, &s))
+    fn sonar<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        Ok(self.lock()?.sonar().map(|s| vector_to_numpy(py, &s)))
     }
 
     /// The current frame as a (height, width, 3) uint8 array: the scene, the robot with its
     /// sonar cones, and the trajectory since the last reset (the grid world draws the robot's
     /// cell centre, without sonars).
-    #[pyo3(signature = (*, pixels_per_metre = 100.0, margin = 12, show_cells = true, show_start = true))]
+    #[pyo3(signature = (*, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true))]
     fn render<'py>(
         &self,
         py: Python<'py>,
         pixels_per_metre: f64,
-        margin: i64,
+        margin: Int,
         show_cells: bool,
         show_start: bool,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
-        let image = render_task(&self.inner, &options)?;
+        let image = render_task(&*self.lock()?, &options)?;
         render::image_to_numpy(py, image)
     }
 
@@ -210,7 +274,8 @@ impl PyTask {
     /// world keeps none (an empty array).
     #[getter]
     fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-        let points = self.inner.trajectory();
+        let inner = self.lock()?;
+        let points = inner.trajectory();
         let flat: Vec<f64> = points.iter().flatten().copied().collect();
         crate::convert::table_to_numpy(py, &flat, points.len(), 2)
     }
@@ -218,8 +283,8 @@ impl PyTask {
     /// What each action does: the move names (E, NE, N, NW, W, SW, S, SE, stay) of the grid
     /// tasks, the (left, right) wheel speeds in rad/s of the wheels task.
     #[getter]
-    fn action_names(&self) -> Vec<String> {
-        match &self.inner {
+    fn action_names(&self) -> PyResult<Vec<String>> {
+        Ok(match &*self.lock()? {
             AnyTask::Wheels(_) => ibsr_sim::WHEELS_ACTIONS
                 .iter()
                 .map(|(l, r)| format!("wheels({l:+}, {r:+})"))
@@ -228,19 +293,19 @@ impl PyTask {
                 .iter()
                 .map(|n| n.to_string())
                 .collect(),
-        }
+        })
     }
 
     /// The scene, or None for a grid world built from text.
     #[getter]
-    fn scene(&self) -> Option<PyScene> {
-        self.inner.scene().map(|s| PyScene::from(s.clone()))
+    fn scene(&self) -> PyResult<Option<PyScene>> {
+        Ok(self.lock()?.scene().map(|s| PyScene::from(s.clone())))
     }
 
     /// The task's complete configuration as a dict (``{}`` for the grid world).
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        match self.inner.config() {
+        match self.lock()?.config() {
             Some(config) => pythonize::pythonize(py, &config)
                 .map_err(|e| new_err(Kind::Ibsr, format!("the task's configuration: {e}"))),
             None => Ok(PyDict::new(py).into_any()),
@@ -248,12 +313,15 @@ impl PyTask {
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Task({:?}, states={}, actions={})",
-            self.inner.kind().name(),
-            self.inner.state_space().n_states(),
-            self.inner.n_actions()
-        )
+        match self.inner.try_lock() {
+            Ok(inner) => format!(
+                "Task({:?}, states={}, actions={})",
+                inner.kind().name(),
+                inner.state_space().n_states(),
+                inner.n_actions()
+            ),
+            Err(_) => "Task(<in use by another call>)".to_string(),
+        }
     }
 }
 

@@ -5,13 +5,13 @@ use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
 
-use crate::convert::{f64_array, f64_vector};
+use crate::convert::{Int, f64_array, f64_vector};
 use crate::errors::{Kind, new_err};
 
 /// The drawing options of the Python keyword arguments, checked.
 pub fn options(
     pixels_per_metre: f64,
-    margin: i64,
+    margin: Int,
     show_cells: bool,
     show_start: bool,
 ) -> PyResult<RenderOptions> {
@@ -24,6 +24,7 @@ pub fn options(
             ),
         ));
     }
+    let margin = margin.get("margin")?;
     let margin = usize::try_from(margin)
         .ok()
         .filter(|&m| m <= 10_000)

@@ -6,6 +6,7 @@ use ibsr_sim::Scene;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::Int;
 use crate::errors::IntoPyResult;
 use crate::render;
 
@@ -100,6 +101,25 @@ impl PyScene {
         self.inner.to_toml()
     }
 
+    /// Pickling support: a scene pickles as its TOML text (which loads back to an equal
+    /// scene).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String, &'static str))> {
+        let from_toml = slf.get_type().getattr("from_toml")?;
+        Ok((from_toml, (slf.get().inner.to_toml(), "<pickled scene>")))
+    }
+
+    /// A scene never changes: its copy is itself.
+    fn __copy__(slf: Bound<'_, Self>) -> Bound<'_, Self> {
+        slf
+    }
+
+    /// A scene never changes: its deep copy is itself.
+    fn __deepcopy__<'py>(slf: Bound<'py, Self>, _memo: &Bound<'py, PyAny>) -> Bound<'py, Self> {
+        slf
+    }
+
     /// Writes the scene as a TOML file, atomically.
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.inner.save(&path).py()
@@ -171,7 +191,7 @@ impl PyScene {
     /// an optional ``robot`` pose ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and
     /// a ``trajectory`` of (k, 2) positions.
     #[pyo3(signature = (
-        *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = 12,
+        *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = Int::Value(12),
         show_cells = true, show_start = true
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -182,7 +202,7 @@ impl PyScene {
         sonar: Option<&Bound<'py, PyAny>>,
         trajectory: Option<&Bound<'py, PyAny>>,
         pixels_per_metre: f64,
-        margin: i64,
+        margin: Int,
         show_cells: bool,
         show_start: bool,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
@@ -201,7 +221,7 @@ impl PyScene {
     /// Writes the picture of ``render`` (same arguments) as a PNG file, atomically.
     #[pyo3(signature = (
         path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0,
-        margin = 12, show_cells = true, show_start = true
+        margin = Int::Value(12), show_cells = true, show_start = true
     ))]
     #[allow(clippy::too_many_arguments)]
     fn save_png(
@@ -211,7 +231,7 @@ impl PyScene {
         sonar: Option<&Bound<'_, PyAny>>,
         trajectory: Option<&Bound<'_, PyAny>>,
         pixels_per_metre: f64,
-        margin: i64,
+        margin: Int,
         show_cells: bool,
         show_start: bool,
     ) -> PyResult<()> {
@@ -248,7 +268,7 @@ impl PyScene {
         sonar: Option<&Bound<'_, PyAny>>,
         trajectory: Option<&Bound<'_, PyAny>>,
         pixels_per_metre: f64,
-        margin: i64,
+        margin: Int,
         show_cells: bool,
         show_start: bool,
     ) -> PyResult<ibsr_sim::Image> {

@@ -4,7 +4,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::convert::{count, f64_array, state_index, vector_to_numpy};
+use crate::convert::{Int, count, f64_array, state_index, vector_to_numpy};
 use crate::errors::IntoPyResult;
 use crate::errors::{Kind, new_err};
 
@@ -32,9 +32,9 @@ impl From<&ibsr_core::StateSpace> for PyStateSpace {
 impl PyStateSpace {
     #[new]
     #[pyo3(signature = (sizes))]
-    fn new(sizes: Vec<i64>) -> PyResult<Self> {
+    fn new(sizes: Vec<Int>) -> PyResult<Self> {
         let sizes = sizes
-            .into_iter()
+            .iter()
             .map(|k| count("sizes", k))
             .collect::<PyResult<Vec<_>>>()?;
         Ok(Self {
@@ -63,7 +63,11 @@ impl PyStateSpace {
     /// The state index of a feature tuple (one value per input variable).
     ///
     /// Raises InvalidFeaturesError if the tuple has the wrong length or a value out of range.
-    fn index(&self, features: Vec<i64>) -> PyResult<usize> {
+    fn index(&self, features: Vec<Int>) -> PyResult<usize> {
+        let features = features
+            .iter()
+            .map(|x| x.get("features"))
+            .collect::<PyResult<Vec<i128>>>()?;
         let fs: Vec<usize> = features
             .iter()
             .map(|&x| usize::try_from(x).unwrap_or(usize::MAX))
@@ -87,8 +91,8 @@ impl PyStateSpace {
     /// The feature tuple of the state ``index``.
     ///
     /// Raises StateOutOfRangeError if ``index`` is negative or not below ``n_states``.
-    fn features<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
-        let s = state_index(index, self.inner.n_states())?;
+    fn features<'py>(&self, py: Python<'py>, index: Int) -> PyResult<Bound<'py, PyTuple>> {
+        let s = state_index(&index, self.inner.n_states())?;
         PyTuple::new(py, self.inner.features(s).py()?)
     }
 
@@ -103,7 +107,7 @@ impl PyStateSpace {
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        state: i64,
+        state: Int,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (table, shape) = f64_array("q", q)?;
         let n_states = self.inner.n_states();
@@ -116,7 +120,7 @@ impl PyStateSpace {
                 ),
             ));
         }
-        let s = state_index(state, n_states)?;
+        let s = state_index(&state, n_states)?;
         let mut out = vec![0.0; shape[1]];
         ibsr_core::select::q_bias(&self.inner, &table, shape[1], s, &mut out).py()?;
         Ok(vector_to_numpy(py, &out))

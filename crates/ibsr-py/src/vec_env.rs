@@ -5,7 +5,7 @@
 //! released (docs/design.md §6).
 //!
 //! The class is `frozen` and keeps its state behind a mutex taken with `try_lock`: a second
-//! thread calling into a batch that is stepping (with the GIL released) gets an `EnvError`
+//! thread calling into a batch that is stepping (with the GIL released) gets a `BusyError`
 //! instead of pyo3's untyped "Already borrowed" `RuntimeError`. The seeds are copied out of
 //! their NumPy array before the GIL is released, because Python code may write to that
 //! array meanwhile.
@@ -17,7 +17,7 @@ use ibsr_sim::{AnyTask, StepBuffers, VecTask};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::convert::count;
+use crate::convert::{Int, count};
 use crate::errors::{IntoPyResult, Kind, build_err, detach_guarded, new_err};
 use crate::py_task::{render_task, task_spec};
 use crate::render;
@@ -33,7 +33,7 @@ use crate::space::PyStateSpace;
 /// truncated bool (N,), heuristic float64 (N, n_actions). A sub-task whose episode ended
 /// (terminated, or truncated after ``max_episode_steps`` steps) is reset by the next step
 /// with its entry of ``reset_seeds`` (Gymnasium's NEXT_STEP autoreset). One thread at a
-/// time: a call while another thread's call runs raises ``EnvError``.
+/// time: a call while another thread's call runs raises ``BusyError``.
 #[pyclass(module = "ibsr._core", name = "VecTask", frozen)]
 pub struct PyVecTask {
     state: Mutex<Batch>,
@@ -62,17 +62,17 @@ impl PyVecTask {
     #[pyo3(signature = (num_envs, scene = None, task = "grid", params = None, max_episode_steps = None))]
     fn new(
         py: Python<'_>,
-        num_envs: i64,
+        num_envs: Int,
         scene: Option<&Bound<'_, PyAny>>,
         task: &str,
         params: Option<&Bound<'_, pyo3::types::PyDict>>,
-        max_episode_steps: Option<i64>,
+        max_episode_steps: Option<Int>,
     ) -> PyResult<Self> {
-        let n = count("num_envs", num_envs)?;
+        let n = count("num_envs", &num_envs)?;
         // Before anything is built: a huge `num_envs` is an error, not an allocation.
         ibsr_sim::vec_task::check_len(n).py()?;
         let limit = max_episode_steps
-            .map(|m| count("max_episode_steps", m).map(|m| m as u64))
+            .map(|m| count("max_episode_steps", &m).map(|m| m as u64))
             .transpose()?;
         let scene = match scene {
             Some(s) => scene_from_py(s)?,
@@ -227,17 +227,18 @@ impl PyVecTask {
 
     /// The current frame of sub-task ``index`` as a (height, width, 3) uint8 array (see
     /// ``Task.render``).
-    #[pyo3(signature = (index, *, pixels_per_metre = 100.0, margin = 12, show_cells = true, show_start = true))]
+    #[pyo3(signature = (index, *, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true))]
     fn render<'py>(
         &self,
         py: Python<'py>,
-        index: i64,
+        index: Int,
         pixels_per_metre: f64,
-        margin: i64,
+        margin: Int,
         show_cells: bool,
         show_start: bool,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let n = self.num_envs;
+        let index = index.get("index")?;
         let i = usize::try_from(index)
             .ok()
             .filter(|&i| i < n)
@@ -265,22 +266,9 @@ impl PyVecTask {
 }
 
 impl PyVecTask {
-    /// The batch, or `EnvError` if another thread's call holds it. (Panics inside a step are
-    /// caught with the lock held and never poison it; one elsewhere would be an ibsr bug, and
-    /// the batch it left is not trusted: `IbsrError`.)
+    /// The batch, or `BusyError` if another call holds it.
     fn batch(&self) -> PyResult<MutexGuard<'_, Batch>> {
-        match self.state.try_lock() {
-            Ok(guard) => Ok(guard),
-            Err(std::sync::TryLockError::Poisoned(_)) => Err(new_err(
-                Kind::Ibsr,
-                "internal error in ibsr (please report it): an earlier call on this VecTask \
-                 panicked",
-            )),
-            Err(std::sync::TryLockError::WouldBlock) => Err(new_err(
-                Kind::Env,
-                "this VecTask is in use by another thread: one call at a time",
-            )),
-        }
+        crate::exclusive::lock(&self.state, "this VecTask")
     }
 }
 

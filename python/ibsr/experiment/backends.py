@@ -8,7 +8,9 @@ naming its chunk, after the chunks already running have finished and been yielde
 
 ``local`` runs ``threads`` chunks at a time on a thread pool of this process, each chunk one
 call of the native core on one thread (the GIL is released inside), so finished units reach
-the store while the study goes on. ``ray`` (:mod:`ibsr.experiment.ray_backend`) runs each
+the store while the study goes on. On Ctrl-C the chunks in flight are cancelled
+(:class:`ibsr.CancelToken`): they stop within a simulated step and their units are not
+stored; every chunk that finished before is in the store. ``ray`` (:mod:`ibsr.experiment.ray_backend`) runs each
 chunk as a Ray task.
 """
 
@@ -20,6 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any, TypeVar
 from typing import Protocol as TypingProtocol
 
+from ibsr import _core
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.units import Chunk, Protocol, UnitError
 from ibsr.experiment.worker import run_chunk
@@ -112,13 +115,22 @@ class LocalBackend:
         self, protocol: Protocol, chunks: Iterable[Chunk], progress: RunProgress
     ) -> Iterator[tuple[Chunk, Rows]]:
         """See :class:`Backend`."""
+        # One token for every chunk of this call: when the consumer stops (Ctrl-C in the
+        # main thread, which is waiting here), the chunks still running stop at their next
+        # simulated step, so leaving the pool below does not wait for them to finish.
+        token = _core.CancelToken()
+
+        def cancel(future: Future[Rows]) -> None:
+            token.cancel()
+            future.cancel()
+
         with ThreadPoolExecutor(self.threads, thread_name_prefix="ibsr-unit") as pool:
             yield from stream_chunks(
                 chunks,
                 progress,
-                start=lambda chunk: pool.submit(run_chunk, protocol, chunk),
+                start=lambda chunk: pool.submit(run_chunk, protocol, chunk, 1, token),
                 wait_any=lambda futures: wait(futures, return_when=FIRST_COMPLETED)[0],
                 result=Future.result,
-                cancel=Future.cancel,
+                cancel=cancel,
                 capacity=lambda: self.threads,
             )

@@ -16,6 +16,7 @@ from typing import IO, Any, TypeVar
 from ibsr.experiment.condition import ConditionResult
 from ibsr.experiment.metrics import summarize_condition
 from ibsr.experiment.scenes import scene_label
+from ibsr.experiment.outdir import being_written
 from ibsr.experiment.store import RunStore
 
 __all__ = [
@@ -48,7 +49,8 @@ def report(out: str | Path, *, figures: bool = True, stream: IO[str] | None = No
         write = _REPORTS.get(store.experiment)
         if write is None:
             raise ValueError(f"{out}: no report for experiment {store.experiment!r}")
-        return write(store, figures=figures, stream=stream)
+        with being_written(Path(out)):
+            return write(store, figures=figures, stream=stream)
 
 
 def arguments_from_config(cls: type[_Args], config: dict[str, Any]) -> _Args:

@@ -20,6 +20,8 @@ __all__ = [
     "BACKENDS",
     "DEFAULT_RUNS",
     "GOAL_MODES",
+    "LIMITS",
+    "MAX_STEPS_PER_RUN",
     "PAPER_LEARNERS",
     "PAPER_SCENES",
     "QUICK",
@@ -73,6 +75,10 @@ _CHUNK_HELP = "runs per task: each chunk is run, and stored, as one piece of wor
 _TASK_PARAM_HELP = (
     "override a field of the task configuration, NAME=VALUE, dots for nested fields "
     "(e.g. --task-param reward.kind=shaped --task-param move_time_limit=3); repeatable"
+)
+_OVERWRITE_HELP = (
+    "replace the contents of a non-empty --out directory as a whole (without it, such a "
+    "directory is refused, unless --resume continues its run store)"
 )
 
 
@@ -128,6 +134,7 @@ class ReproduceArgs:
     )
     no_figures: bool = field(default=False, metadata=_help("write no PNG figures"))
     resume: str | None = field(default=None, metadata=_help(_RESUME_HELP, metavar="DIR"))
+    overwrite: bool = field(default=False, metadata=_help(_OVERWRITE_HELP))
     backend: str = field(default="local", metadata=_help(_BACKEND_HELP, choices=BACKENDS))
     ray_address: str | None = field(default=None, metadata=_help(_RAY_ADDRESS_HELP, metavar="ADDR"))
     chunk_runs: int = field(default=4, metadata=_help(_CHUNK_HELP))
@@ -176,6 +183,7 @@ class SweepArgs:
     bootstrap: int = field(default=2000, metadata=_help("bootstrap resamples per CI"))
     no_figures: bool = field(default=False, metadata=_help("write no PNG figures"))
     resume: str | None = field(default=None, metadata=_help(_RESUME_HELP, metavar="DIR"))
+    overwrite: bool = field(default=False, metadata=_help(_OVERWRITE_HELP))
     backend: str = field(default="local", metadata=_help(_BACKEND_HELP, choices=BACKENDS))
     ray_address: str | None = field(default=None, metadata=_help(_RAY_ADDRESS_HELP, metavar="ADDR"))
     chunk_runs: int = field(default=4, metadata=_help(_CHUNK_HELP))
@@ -207,6 +215,20 @@ def resolve(args: _Args) -> _Args:
 #: Seeds are unsigned 64-bit integers in the native core.
 SEED_LIMIT = 2**64
 
+#: The largest value of each count option (an ``InvalidParameterError`` above it, exit code
+#: 2 on the command line). ``runs`` is also ``ibsr.run_experiment``'s limit per call.
+LIMITS = {
+    "runs": 2**20,
+    "chunk_runs": 2**20,
+    "episodes": 2**20,
+    "steps": 2**24,
+    "bootstrap": 10**6,
+    "threads": 4096,
+}
+#: The most steps one run may record (``episodes * steps``): a run keeps 16 bytes per step
+#: (reward and running mean) until it is stored, so this bounds a run's records at 2 GiB.
+MAX_STEPS_PER_RUN = 2**27
+
 
 def validate(args: ReproduceArgs | SweepArgs) -> None:
     """Raise ``ValueError`` naming the option when a count is below 1 or no scene is given,
@@ -225,6 +247,20 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
             raise ValueError(f"--{name} must be at least 1, got {value}")
     if args.threads is not None and args.threads < 1:
         raise ValueError(f"--threads must be at least 1, got {args.threads}")
+    # Checked before anything is allocated or created (docs/design.md §9): each limit is far
+    # above any experiment that finishes in a day, and far below what would exhaust memory.
+    for name, limit in LIMITS.items():
+        value = getattr(args, name)
+        if value is not None and value > limit:
+            raise ibsr.InvalidParameterError(
+                f"invalid parameter `--{name.replace('_', '-')}` = {value}: must be at most "
+                f"{limit}"
+            )
+    if args.episodes * args.steps > MAX_STEPS_PER_RUN:
+        raise ibsr.InvalidParameterError(
+            f"invalid parameters `--episodes` x `--steps` = {args.episodes} x {args.steps}: "
+            f"a run's records must hold at most {MAX_STEPS_PER_RUN} steps"
+        )
     if not args.scenes:
         raise ValueError("--scenes needs at least one scene")
     if args.backend not in BACKENDS:

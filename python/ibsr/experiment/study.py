@@ -22,6 +22,7 @@ from ibsr.experiment.environment import environment_info
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.ray_backend import RayBackend
 from ibsr.experiment.settings import BACKENDS, ReproduceArgs, SweepArgs, output_dir
+from ibsr.experiment.outdir import being_written, prepare_new
 from ibsr.experiment.store import ConfigMismatchError, RunStore
 from ibsr.experiment.units import Chunk, ConditionSpec, Protocol
 
@@ -43,6 +44,7 @@ _Result = TypeVar("_Result")
 #: configuration and its hash.
 EXECUTION_OPTIONS = (
     "out",
+    "overwrite",
     "resume",
     "threads",
     "backend",
@@ -87,6 +89,7 @@ def open_store(
     ``conditions``, or a new one in the output directory."""
     if args.resume is None:
         name, out = output_dir(args)
+        prepare_new(out, overwrite=args.overwrite)
         return RunStore.create(
             out, experiment=experiment, name=name, config=config, conditions=conditions
         )
@@ -190,7 +193,10 @@ def run_and_report(
     """An experiment command from its resolved configuration to its files: open (or resume)
     its store, run the missing units on ``backend``, then
     ``write_report(store, figures=..., stream=..., run_wall=...)``."""
-    with open_store(args, experiment=experiment, config=config, conditions=conditions) as store:
+    with (
+        open_store(args, experiment=experiment, config=config, conditions=conditions) as store,
+        being_written(store.path.parent),
+    ):
         run_wall = run_study(
             store, protocol, backend, chunk_runs=args.chunk_runs, progress=progress
         )

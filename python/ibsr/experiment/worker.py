@@ -17,9 +17,15 @@ from ibsr.experiment.units import Chunk, Protocol
 __all__ = ["run_chunk"]
 
 
-def run_chunk(protocol: Protocol, chunk: Chunk, threads: int = 1) -> list[dict[str, Any]]:
+def run_chunk(
+    protocol: Protocol,
+    chunk: Chunk,
+    threads: int = 1,
+    cancel: _core.CancelToken | None = None,
+) -> list[dict[str, Any]]:
     """Run ``chunk`` in Rust on ``threads`` threads (GIL released) and return its store rows,
-    in run order. Errors of the native core propagate unchanged."""
+    in run order. Errors of the native core propagate unchanged; setting ``cancel`` stops
+    the chunk at its next simulated step (``ibsr.CancelledError``)."""
     c = chunk.condition
     t0 = time.perf_counter()
     records = _core.run_experiment(
@@ -36,6 +42,7 @@ def run_chunk(protocol: Protocol, chunk: Chunk, threads: int = 1) -> list[dict[s
         task_params=dict(protocol.task_params) if protocol.task_params else None,
         threads=threads,
         record_trajectory=protocol.record_trajectory,
+        cancel=cancel,
     )
     wall = (time.perf_counter() - t0) / max(len(records), 1)
     return [encode_run(chunk.first + j, r, wall) for j, r in enumerate(records)]

@@ -1,0 +1,89 @@
+"""An experiment's output directory: new or resumed, never a mix that looks finished.
+
+A finished experiment directory holds ``summary.json``; a directory being written holds
+``INCOMPLETE`` instead (docs/design.md §9). Every command that changes a directory first
+writes ``INCOMPLETE`` and only then removes ``summary.json``, writes ``summary.json`` last
+and removes ``INCOMPLETE`` after it. A command stopped at any point (Ctrl-C, an error, a
+kill) therefore leaves either the old finished directory untouched, or a directory marked
+``INCOMPLETE`` whose run store ``--resume`` (or ``ibsr report``) completes.
+
+A new experiment refuses a directory that already has files in it: one holding a run store
+is continued with ``--resume``; any other is only replaced with ``--overwrite``, and then as a
+whole (its old contents move aside in one rename and are deleted after).
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from ibsr.atomic import atomic_write
+from ibsr.experiment.store import STORE_FILE
+
+__all__ = ["INCOMPLETE_FILE", "SUMMARY_FILE", "being_written", "prepare_new"]
+
+#: The file of a finished directory, written last.
+SUMMARY_FILE = "summary.json"
+#: The marker of a directory whose files are being written (or whose writing was stopped).
+INCOMPLETE_FILE = "INCOMPLETE"
+
+_INCOMPLETE_TEXT = (
+    "This experiment directory is incomplete: a command writing it was stopped or is still\n"
+    "running. Its run store (runs.sqlite) keeps every finished run: `ibsr reproduce --resume\n"
+    "DIR` (or `ibsr sweep --resume DIR`) runs the rest, `ibsr report DIR` rebuilds the files\n"
+    "of a complete store. Until then, no file here is a result.\n"
+)
+
+
+def prepare_new(out: Path, *, overwrite: bool) -> None:
+    """Make ``out`` an empty directory for a new experiment (creating it if needed).
+
+    A directory with files in it is a ``ValueError`` naming what to do instead: ``--resume``
+    if it holds a run store, ``--overwrite`` to replace its contents as a whole. With
+    ``overwrite`` it is replaced (:func:`_replace_with_empty`). A path that exists and is
+    not a directory is always an error.
+    """
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if overwrite:
+            _replace_with_empty(out)
+        elif (out / STORE_FILE).exists():
+            raise ValueError(
+                f"{out} already holds a run store ({STORE_FILE}): continue it with "
+                f"--resume {out}, replace it with --overwrite, or choose another --out"
+            )
+        else:
+            raise ValueError(
+                f"{out} is not empty and holds no run store to resume: choose another --out, "
+                "or pass --overwrite to replace its contents"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _replace_with_empty(out: Path) -> None:
+    """Replace directory ``out`` by an empty one: the old one is renamed aside in one step
+    (so a reader never sees a mix of old and new files), then deleted."""
+    aside = out.with_name(f".{out.name}.replaced-{secrets.token_hex(6)}")
+    os.replace(out, aside)
+    out.mkdir()
+    shutil.rmtree(aside)
+
+
+@contextmanager
+def being_written(out: Path) -> Iterator[None]:
+    """Mark ``out`` incomplete while the block writes it; unmark it if the block finishes.
+
+    On entry ``INCOMPLETE`` is written and ``summary.json`` removed (in that order); the
+    block must write ``summary.json`` last. If the block raises (or is interrupted), the
+    marker stays.
+    """
+    with atomic_write(out / INCOMPLETE_FILE) as f:
+        f.write(_INCOMPLETE_TEXT)
+    (out / SUMMARY_FILE).unlink(missing_ok=True)
+    yield
+    (out / INCOMPLETE_FILE).unlink(missing_ok=True)
