@@ -1,7 +1,10 @@
 //! Conversions between Python values and the plain Rust values core and sim take.
 
 use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayLikeDyn,
+    PyUntypedArray, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyOverflowError;
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
@@ -152,10 +155,36 @@ pub fn bounded_count(name: &str, value: &Int, limit: usize) -> PyResult<usize> {
 }
 
 /// Any array-like of numbers as `f64` values in C order, with its shape.
+///
+/// Only real numbers are numbers here: an array (or a list NumPy reads as one) of complex,
+/// bool, str or object values is an `InvalidTypeError` naming `name`, not converted (NumPy
+/// would drop imaginary parts, read `True` as 1 and parse `"1.5"`).
 pub fn f64_array(name: &str, value: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Vec<usize>)> {
-    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = value.extract().map_err(|e| {
-        pyo3::exceptions::PyTypeError::new_err(format!("`{name}` must be an array of numbers: {e}"))
-    })?;
+    let not_numbers = |what: String| {
+        new_err(
+            Kind::InvalidType,
+            format!("invalid parameter `{name}`: expected an array of real numbers, got {what}"),
+        )
+    };
+    let untyped = match value.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => {
+            let asarray = value.py().import("numpy")?.getattr("asarray")?;
+            let converted = asarray
+                .call1((value,))
+                .map_err(|e| not_numbers(format!("a value NumPy cannot read as an array ({e})")))?;
+            converted
+                .cast_into::<PyUntypedArray>()
+                .map_err(|_| not_numbers("a value NumPy cannot read as an array".into()))?
+        }
+    };
+    let dtype = untyped.dtype();
+    if !matches!(dtype.kind(), b'f' | b'i' | b'u') {
+        return Err(not_numbers(format!("dtype {}", dtype.str()?)));
+    }
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = untyped
+        .extract()
+        .map_err(|e| not_numbers(format!("an array NumPy cannot convert ({e})")))?;
     let view = array.as_array();
     let shape = view.shape().to_vec();
     Ok((view.iter().copied().collect(), shape))

@@ -24,7 +24,14 @@ from pathlib import Path
 from ibsr.atomic import atomic_write
 from ibsr.experiment.store import STORE_FILE
 
-__all__ = ["INCOMPLETE_FILE", "SUMMARY_FILE", "being_written", "prepare_new"]
+__all__ = [
+    "INCOMPLETE_FILE",
+    "SUMMARY_FILE",
+    "being_written",
+    "mark_complete",
+    "mark_incomplete",
+    "prepare_new",
+]
 
 #: The file of a finished directory, written last.
 SUMMARY_FILE = "summary.json"
@@ -74,16 +81,24 @@ def _replace_with_empty(out: Path) -> None:
     shutil.rmtree(aside)
 
 
-@contextmanager
-def being_written(out: Path) -> Iterator[None]:
-    """Mark ``out`` incomplete while the block writes it; unmark it if the block finishes.
-
-    On entry ``INCOMPLETE`` is written and ``summary.json`` removed (in that order); the
-    block must write ``summary.json`` last. If the block raises (or is interrupted), the
-    marker stays.
-    """
+def mark_incomplete(out: Path) -> None:
+    """Mark ``out`` as being written: ``INCOMPLETE`` is written, then ``summary.json``
+    removed (in that order: at no moment does the directory look finished while it changes).
+    The command must write ``summary.json`` last, then call :func:`mark_complete`."""
     with atomic_write(out / INCOMPLETE_FILE) as f:
         f.write(_INCOMPLETE_TEXT)
     (out / SUMMARY_FILE).unlink(missing_ok=True)
-    yield
+
+
+def mark_complete(out: Path) -> None:
+    """Remove the ``INCOMPLETE`` marker once ``summary.json`` (written last) is in place."""
     (out / INCOMPLETE_FILE).unlink(missing_ok=True)
+
+
+@contextmanager
+def being_written(out: Path) -> Iterator[None]:
+    """:func:`mark_incomplete` on entry, :func:`mark_complete` if the block finishes; if it
+    raises (or is interrupted), the marker stays."""
+    mark_incomplete(out)
+    yield
+    mark_complete(out)

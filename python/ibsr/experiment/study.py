@@ -22,7 +22,7 @@ from ibsr.experiment.environment import environment_info
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.ray_backend import RayBackend
 from ibsr.experiment.settings import BACKENDS, ReproduceArgs, SweepArgs, output_dir
-from ibsr.experiment.outdir import being_written, prepare_new
+from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.store import ConfigMismatchError, RunStore
 from ibsr.experiment.units import Chunk, ConditionSpec, Protocol
 
@@ -86,10 +86,13 @@ def open_store(
     conditions: Sequence[ConditionSpec],
 ) -> RunStore:
     """The run store of this experiment: ``args.resume``'s, checked against ``config`` and
-    ``conditions``, or a new one in the output directory."""
+    ``conditions``, or a new one in the output directory (which must be empty, unless
+    ``args.overwrite``). Either way the directory is marked ``INCOMPLETE`` before anything in
+    it changes (:mod:`ibsr.experiment.outdir`)."""
     if args.resume is None:
         name, out = output_dir(args)
         prepare_new(out, overwrite=args.overwrite)
+        mark_incomplete(out)
         return RunStore.create(
             out, experiment=experiment, name=name, config=config, conditions=conditions
         )
@@ -104,6 +107,7 @@ def open_store(
         store.check_config(config)
         if [c.key for _, c in store.conditions()] != [c.key for c in conditions]:
             raise ConfigMismatchError(Path(args.resume), ["conditions"])
+        mark_incomplete(Path(args.resume))
     except BaseException:
         store.close()
         raise
@@ -193,11 +197,13 @@ def run_and_report(
     """An experiment command from its resolved configuration to its files: open (or resume)
     its store, run the missing units on ``backend``, then
     ``write_report(store, figures=..., stream=..., run_wall=...)``."""
-    with (
-        open_store(args, experiment=experiment, config=config, conditions=conditions) as store,
-        being_written(store.path.parent),
-    ):
+    # open_store marks the directory INCOMPLETE before it changes anything in it.
+    with open_store(args, experiment=experiment, config=config, conditions=conditions) as store:
         run_wall = run_study(
             store, protocol, backend, chunk_runs=args.chunk_runs, progress=progress
         )
-        return write_report(store, figures=not args.no_figures, stream=stream, run_wall=run_wall)
+        result = write_report(
+            store, figures=not args.no_figures, stream=stream, run_wall=run_wall
+        )
+        mark_complete(store.path.parent)
+        return result

@@ -1,0 +1,133 @@
+"""Ctrl-C on a real ``ibsr reproduce`` (docs/design.md §9): SIGINT sent to the subprocess
+before its first run has finished, in the middle of its runs, and while it writes its files.
+Each time it prints "interrupted" and exits 130 soon after the signal; the output directory
+is marked ``INCOMPLETE`` with no ``summary.json`` (never a mix that looks finished); every
+run committed before the signal is still in the store; ``--resume`` completes it into the
+same results as an uninterrupted run. The latencies are printed (``pytest -s``), and only
+loosely bounded: the machine may be busy."""
+
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cli_helpers import ibsr
+
+# 2 learners x 4 runs of the wheels task, one run per chunk on one thread: about 1 s a run.
+ARGS = (
+    "reproduce",
+    "--task", "wheels",
+    "--scenes", "maze4x4",
+    "--learners", "q-sr", "tosl-ibsr",
+    "--runs", "4",
+    "--threads", "1",
+    "--chunk-runs", "1",
+    "--bootstrap", "200",
+    "--no-figures",
+)  # fmt: skip
+TOTAL_UNITS = 8
+
+
+def _units(out):
+    store = out / "runs.sqlite"
+    if not store.exists():
+        return None
+    try:
+        with sqlite3.connect(f"file:{store}?mode=ro", uri=True, timeout=0.1) as db:
+            return db.execute("SELECT COUNT(*) FROM units").fetchone()[0]
+    except sqlite3.Error:
+        return None  # still being created
+
+
+def _interrupt_when(out, ready, *, timeout=120):
+    """Start ``ibsr reproduce --out out``, send SIGINT once ``ready(out)`` holds, and return
+    (exit code, stderr, seconds from the signal to the exit, units stored at the signal)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ibsr", *ARGS, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + timeout
+    while not ready(out):
+        if proc.poll() is not None:
+            break
+        assert time.monotonic() < deadline, "the condition never held"
+        time.sleep(0.005)
+    units_at_signal = _units(out) or 0
+    sent = time.monotonic()
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=timeout)
+    return proc.returncode, err, time.monotonic() - sent, units_at_signal
+
+
+def _assert_interrupted_state(out, code, err, units_at_signal):
+    assert code == 130, err
+    assert "interrupted" in err
+    assert "Traceback" not in err and "PanicException" not in err, err
+    assert (out / "INCOMPLETE").is_file()
+    assert not (out / "summary.json").exists()
+    assert not list(out.glob(".*.tmp")), "a temporary file was left behind"
+    assert (_units(out) or 0) >= units_at_signal  # nothing committed was lost
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted run of the same experiment."""
+    out = tmp_path_factory.mktemp("reference") / "run"
+    result = ibsr(*ARGS, "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def _resume_matches(out, reference):
+    result = ibsr(*ARGS, "--resume", str(out))
+    assert result.returncode == 0, result.stderr
+    assert (out / "summary.json").is_file() and not (out / "INCOMPLETE").exists()
+    for name in ("curves.csv", "episodes.csv"):
+        assert (out / name).read_bytes() == (reference / name).read_bytes(), name
+    assert _results_of_table(out) == _results_of_table(reference)
+
+
+def _results_of_table(out):
+    """The cells of ``table.md`` that are results (the CPU-time columns measure the run)."""
+    rows = [line.split("|") for line in (out / "table.md").read_text().splitlines()]
+    keep = [i for i, title in enumerate(rows[0]) if "CPU" not in title]
+    return [[row[i] for i in keep] for row in rows]
+
+
+def test_sigint_before_the_first_run_finishes(tmp_path, reference):
+    out = tmp_path / "run"
+    code, err, latency, at_signal = _interrupt_when(out, lambda o: _units(o) == 0)
+    print(f"\nSIGINT before the first run finished: exit {code} after {latency:.2f} s")
+    _assert_interrupted_state(out, code, err, at_signal)
+    assert latency < 20
+    _resume_matches(out, reference)
+
+
+def test_sigint_in_the_middle_of_the_runs(tmp_path, reference):
+    out = tmp_path / "run"
+    code, err, latency, at_signal = _interrupt_when(out, lambda o: (_units(o) or 0) >= 3)
+    print(f"\nSIGINT after {at_signal} of {TOTAL_UNITS} runs: exit {code} after {latency:.2f} s")
+    _assert_interrupted_state(out, code, err, at_signal)
+    assert at_signal <= (_units(out) or 0) < TOTAL_UNITS
+    assert latency < 20
+    _resume_matches(out, reference)
+
+
+def test_sigint_while_the_files_are_written(tmp_path, reference):
+    out = tmp_path / "run"
+    code, err, latency, at_signal = _interrupt_when(
+        out, lambda o: (_units(o) or 0) == TOTAL_UNITS
+    )
+    print(f"\nSIGINT after the last run: exit {code} after {latency:.2f} s")
+    if code == 0:
+        # The files were all written before the signal arrived: a finished directory.
+        assert (out / "summary.json").is_file() and not (out / "INCOMPLETE").exists()
+    else:
+        _assert_interrupted_state(out, code, err, at_signal)
+        _resume_matches(out, reference)
