@@ -26,7 +26,9 @@ def atomic_write(path: str | os.PathLike[str], *, binary: bool = False) -> Itera
     rename stays within one file system and two writers never share a file), which is
     flushed and ``fsync``-ed before ``os.replace`` puts it in place; the directory is then
     ``fsync``-ed too, so that the rename survives a crash. If the block raises,
-    the temporary file is removed and ``path`` is left as it was. Text is UTF-8 and written
+    the temporary file is removed and ``path`` is left as it was; an ``OSError`` of the
+    write itself (a full disk, a file size limit) is re-raised naming ``path``, with its
+    ``errno``. Text is UTF-8 and written
     as given (``newline=""``: no line-ending translation, as the ``csv`` module requires).
     Missing parent directories are created. A new file gets ``0o666`` less the umask, as
     with ``open``; a replaced file keeps its permission bits.
@@ -47,12 +49,19 @@ def atomic_write(path: str | os.PathLike[str], *, binary: bool = False) -> Itera
     # Opened before the try: if even that fails, there is no file of ours to remove.
     f = open(tmp, "xb") if binary else open(tmp, "x", encoding="utf-8", newline="")
     try:
-        with f:
-            _keep_mode(target, tmp)
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
+        try:
+            with f:
+                _keep_mode(target, tmp)
+                yield f
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, target)
+        except OSError as e:
+            # A full disk (ENOSPC), a file size limit (EFBIG)...: name the file meant, not
+            # the temporary one (which is removed below), and keep the errno.
+            if e.filename is not None and e.filename != str(tmp):
+                raise
+            raise OSError(e.errno, f"cannot write {target}: {e.strerror or e}") from e
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sqlite3
 import sys
 import typing
 from collections.abc import Sequence
@@ -144,7 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"ibsr {ibsr.__version__}")
         return 0
     # Errors of the native core (bad parameter, bad scene file...) are user errors here:
-    # report them in one line and exit non-zero instead of printing a traceback.
+    # report them in one line and exit non-zero instead of printing a traceback; so are a
+    # full disk or a file size limit (OSError naming the file, sqlite3.Error for the store).
     try:
         if ns.command == "info":
             _info()
@@ -159,7 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             experiment.sweep(args, progress=sys.stderr)
         elif ns.command == "scenes":
             _scenes(args)
-    except (ibsr.IbsrError, experiment.StudyError, ValueError, OSError) as e:
+    except (ibsr.IbsrError, experiment.StudyError, ValueError, OSError, sqlite3.Error) as e:
         print(f"ibsr {ns.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

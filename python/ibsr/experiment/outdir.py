@@ -51,11 +51,8 @@ def prepare_new(out: Path, *, overwrite: bool) -> None:
 
     A directory with files in it is a ``ValueError`` naming what to do instead: ``--resume``
     if it holds a run store, ``--overwrite`` to replace its contents as a whole. With
-    ``overwrite`` it is replaced (:func:`_replace_with_empty`). A path that exists and is
-    not a directory is always an error.
+    ``overwrite`` it is replaced (:func:`_replace_with_empty`).
     """
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
     if out.is_dir() and any(out.iterdir()):
         if overwrite:
             _replace_with_empty(out)

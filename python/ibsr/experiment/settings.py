@@ -283,5 +283,7 @@ def output_dir(args: ReproduceArgs | SweepArgs) -> tuple[str, Path]:
     which is created."""
     name = run_name(args.task, args.exp_name, args.seed)
     out = Path(args.out) if args.out else Path("runs") / name
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     return name, out
