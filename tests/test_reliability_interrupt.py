@@ -13,7 +13,6 @@ import sys
 import time
 
 import pytest
-
 from cli_helpers import ibsr
 
 # 2 learners x 4 runs of the wheels task, one run per chunk on one thread: about 1 s a run.
@@ -121,9 +120,7 @@ def test_sigint_in_the_middle_of_the_runs(tmp_path, reference):
 
 def test_sigint_while_the_files_are_written(tmp_path, reference):
     out = tmp_path / "run"
-    code, err, latency, at_signal = _interrupt_when(
-        out, lambda o: (_units(o) or 0) == TOTAL_UNITS
-    )
+    code, err, latency, at_signal = _interrupt_when(out, lambda o: (_units(o) or 0) == TOTAL_UNITS)
     print(f"\nSIGINT after the last run: exit {code} after {latency:.2f} s")
     if code == 0:
         # The files were all written before the signal arrived: a finished directory.

@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 import pytest
-
 from cli_helpers import ibsr
+
 from ibsr import atomic
 from ibsr.atomic import atomic_write
 
@@ -73,8 +73,9 @@ def _limit_file_size(limit):
 
 
 def test_a_file_size_limit_gives_a_clear_error_and_no_temporary_file(finished, tmp_path):
-    # A copy of the finished run whose files `ibsr report` rewrites under a 40 kB limit (above the store's 32 KiB WAL index):
-    # the store is only read, curves.csv (larger than that) cannot be written.
+    # A copy of the finished run whose files `ibsr report` rewrites under a 40 kB limit
+    # (above the store's 32 KiB WAL index): the store is only read, and curves.csv (larger
+    # than that) cannot be written.
     out = tmp_path / "run"
     subprocess.run(["cp", "-r", str(finished), str(out)], check=True)
     assert (out / "curves.csv").stat().st_size > 40_000
@@ -130,7 +131,7 @@ def test_a_full_disk_leaves_the_old_file_and_no_temporary_one(tmp_path, monkeypa
         return _FullDisk(real_open(*args, **kwargs), room=10)
 
     monkeypatch.setattr(atomic, "open", full_disk_open, raising=False)
-    with pytest.raises(OSError, match="cannot write .*table.md: No space left") as info:
+    with pytest.raises(OSError, match=r"cannot write .*table\.md: No space left") as info:
         with atomic_write(target) as f:
             f.write("a new table, longer than the room left")
     assert info.value.errno == errno.ENOSPC

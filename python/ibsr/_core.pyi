@@ -14,6 +14,7 @@ _Frame: TypeAlias = npt.NDArray[np.uint8]
 _GoalMode: TypeAlias = Literal["latch", "restart", "continue"] | str
 
 __all__ = [
+    "LIMITS",
     "ActionOutOfRangeError",
     "Agent",
     "BusyError",
@@ -42,6 +43,8 @@ __all__ = [
 ]
 
 __version__: str
+#: The largest sizes the API accepts: runs, episodes, steps, steps_per_run.
+LIMITS: dict[str, int]
 
 class IbsrError(Exception):
     """Base class of every error raised by ibsr."""
@@ -86,9 +89,6 @@ class StateSpace:
     def __len__(self) -> int: ...
     def __eq__(self, value: object, /) -> bool: ...
     __hash__: ClassVar[None]  # type: ignore[assignment]
-    def __reduce__(self) -> tuple[Any, tuple[str, str]]: ...
-    def __copy__(self) -> Scene: ...
-    def __deepcopy__(self, memo: Any, /) -> Scene: ...
 
 @final
 class QLearning:
@@ -326,6 +326,9 @@ class Scene:
     def grid_shape(self) -> tuple[int, int]: ...
     def __eq__(self, value: object, /) -> bool: ...
     __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, tuple[str, str]]: ...
+    def __copy__(self) -> Scene: ...
+    def __deepcopy__(self, memo: Any, /) -> Scene: ...
 
 @final
 class Task:

@@ -70,8 +70,7 @@ def checked_action(action: object, n_actions: int) -> int:
     )
     if not integer or isinstance(action, bool | np.bool_):
         raise _core.InvalidTypeError(
-            f"invalid parameter `action` = {action!r}: must be an integer of "
-            f"Discrete({n_actions})"
+            f"invalid parameter `action` = {action!r}: must be an integer of Discrete({n_actions})"
         )
     return int(action)  # type: ignore[call-overload]
 

@@ -17,11 +17,6 @@ use crate::py_task::PyTask;
 use crate::record::record_to_dict;
 use crate::space::PyStateSpace;
 
-/// At most this many episodes per ``evaluate`` call: each keeps its result and trajectory.
-const MAX_EVAL_EPISODES: usize = 1 << 20;
-/// At most this many steps per evaluation episode (a trajectory of steps + 1 positions).
-const MAX_EVAL_STEPS: usize = 1 << 24;
-
 /// Python spellings of configuration keys that cannot be used as keyword arguments.
 const ALIASES: [(&str, &str); 1] = [("lam", "lambda")];
 
@@ -121,7 +116,10 @@ impl PyAgent {
 #[pymethods]
 impl PyAgent {
     #[new]
-    #[pyo3(signature = (name_or_config, space_or_env, *, n_actions = None, seed = Seed(0), **overrides))]
+    #[pyo3(
+        signature = (name_or_config, space_or_env, *, n_actions = None, seed = Seed(0), **overrides),
+        text_signature = "(name_or_config, space_or_env, *, n_actions=None, seed=0, **overrides)"
+    )]
     fn new(
         py: Python<'_>,
         name_or_config: &Bound<'_, PyAny>,
@@ -231,7 +229,9 @@ impl PyAgent {
     #[pyo3(signature = (
         env, episodes = Int::Value(6), steps = Int::Value(3600), seed = Seed(0), goal_mode = "latch", *, latch_steps = Int::Value(5),
         record_trajectory = false, measure_time = true
-    ))]
+    ),
+    text_signature = "($self, env, episodes=6, steps=3600, seed=0, goal_mode='latch', *, latch_steps=5, record_trajectory=False, measure_time=True)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn train<'py>(
         &self,
@@ -268,7 +268,10 @@ impl PyAgent {
     /// the goal or after ``steps`` steps. Returns a dict of per-episode NumPy arrays
     /// ``total_reward``, ``reached_goal``, ``steps``, ``collisions``, ``path_length`` and
     /// ``trajectories`` (a list of (steps + 1, 2) position arrays).
-    #[pyo3(signature = (env, episodes = Int::Value(1), steps = Int::Value(3600), seed = Seed(0), *, policy = "agent"))]
+    #[pyo3(
+        signature = (env, episodes = Int::Value(1), steps = Int::Value(3600), seed = Seed(0), *, policy = "agent"),
+        text_signature = "($self, env, episodes=1, steps=3600, seed=0, *, policy='agent')"
+    )]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
@@ -280,15 +283,8 @@ impl PyAgent {
     ) -> PyResult<Bound<'py, PyDict>> {
         let policy = policy.parse::<Policy>().py()?;
         // Every episode's result is kept (with its trajectory of up to steps + 1 positions):
-        // both are bounded before anything is allocated (docs/design.md §9).
-        let episodes = crate::convert::bounded_count("episodes", &episodes, MAX_EVAL_EPISODES)?;
-        let steps = crate::convert::bounded_count("steps", &steps, MAX_EVAL_STEPS)?;
-        if steps == 0 {
-            return Err(new_err(
-                Kind::InvalidParameter,
-                "invalid parameter `steps` = 0: must be >= 1",
-            ));
-        }
+        // both are bounded before anything is allocated, as for a training run.
+        let (episodes, steps) = crate::limits::run_shape(&episodes, &steps)?;
         let task = PyTask::unwrap_env(env)?;
         let mut task = task.get().lock()?;
         let task = &mut *task;
@@ -447,8 +443,7 @@ pub fn train_config(
     record_trajectory: bool,
     measure_time: bool,
 ) -> PyResult<TrainConfig> {
-    let episodes = crate::convert::count("episodes", episodes)?;
-    let steps = crate::convert::count("steps", steps)?;
+    let (episodes, steps) = crate::limits::run_shape(episodes, steps)?;
     let latch_steps = crate::convert::count("latch_steps", latch_steps)?;
     let goal_mode = GoalMode::parse(goal_mode_name, latch_steps).py()?;
     Ok(TrainConfig {

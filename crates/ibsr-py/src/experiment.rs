@@ -1,10 +1,6 @@
 //! `ibsr._core.run_experiment`: many independent seeded runs of one (scene, task, agent), in
 //! parallel in Rust with the GIL released, and `CancelToken`, which stops them early.
 
-/// At most this many runs per call: every record is kept until the call returns (the
-/// experiment commands split a study into chunks of a few runs).
-pub const MAX_RUNS: usize = 1 << 20;
-
 /// How often the calling thread looks for a signal (Ctrl-C) while the runs go on.
 const SIGNAL_POLL: Duration = Duration::from_millis(100);
 
@@ -54,6 +50,7 @@ use pyo3::types::PyDict;
 use crate::agent::{build_config, train_config};
 use crate::convert::{Int, Seed, bounded_count, count};
 use crate::errors::{IntoPyResult, build_err, panic_err};
+use crate::limits::MAX_RUNS;
 use crate::py_task::task_spec;
 use crate::record::record_to_dict;
 use crate::scene::scene_from_py;
@@ -87,7 +84,9 @@ use crate::scene::scene_from_py;
     scene, task, agent, agent_params = None, *, n_runs, seed, episodes = Int::Value(6), steps = Int::Value(3600),
     goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
     progress = None, first_run = Int::Value(0), cancel = None
-))]
+),
+text_signature = "(scene, task, agent, agent_params=None, *, n_runs, seed, episodes=6, steps=3600, goal_mode='latch', task_params=None, threads=None, record_trajectory=True, progress=None, first_run=0, cancel=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment<'py>(
     py: Python<'py>,

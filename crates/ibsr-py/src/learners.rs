@@ -204,7 +204,9 @@ learner_methods!(
         #[pyo3(signature = (
             n_states, n_actions, *, alpha = 0.1, gamma = 0.9, lam = 0.9, q0 = None,
             trace_mode = "exact", max_states = Int::Value(21), min_trace = 0.01
-        ))]
+        ),
+        text_signature = "(n_states, n_actions, *, alpha=0.1, gamma=0.9, lam=0.9, q0=None, trace_mode='exact', max_states=21, min_trace=0.01)"
+        )]
         #[allow(clippy::too_many_arguments)]
         fn new(
             n_states: Int,

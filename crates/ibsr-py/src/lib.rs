@@ -13,6 +13,7 @@ mod errors;
 mod exclusive;
 mod experiment;
 mod learners;
+mod limits;
 mod py_task;
 mod record;
 mod render;
@@ -27,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     load_numpy_api(m.py())?;
     errors::register(m)?;
+    limits::register(m)?;
     m.add_class::<space::PyStateSpace>()?;
     m.add_class::<learners::PyQLearning>()?;
     m.add_class::<learners::PyTrueOnlineSarsa>()?;

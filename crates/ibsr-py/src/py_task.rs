@@ -256,7 +256,10 @@ impl PyTask {
     /// The current frame as a (height, width, 3) uint8 array: the scene, the robot with its
     /// sonar cones, and the trajectory since the last reset (the grid world draws the robot's
     /// cell centre, without sonars).
-    #[pyo3(signature = (*, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true))]
+    #[pyo3(
+        signature = (*, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true),
+        text_signature = "($self, *, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    )]
     fn render<'py>(
         &self,
         py: Python<'py>,

@@ -193,7 +193,9 @@ impl PyScene {
     #[pyo3(signature = (
         *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = Int::Value(12),
         show_cells = true, show_start = true
-    ))]
+    ),
+    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
         &self,
@@ -222,7 +224,9 @@ impl PyScene {
     #[pyo3(signature = (
         path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0,
         margin = Int::Value(12), show_cells = true, show_start = true
-    ))]
+    ),
+    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn save_png(
         &self,

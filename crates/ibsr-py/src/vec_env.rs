@@ -227,7 +227,10 @@ impl PyVecTask {
 
     /// The current frame of sub-task ``index`` as a (height, width, 3) uint8 array (see
     /// ``Task.render``).
-    #[pyo3(signature = (index, *, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true))]
+    #[pyo3(
+        signature = (index, *, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true),
+        text_signature = "($self, index, *, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    )]
     fn render<'py>(
         &self,
         py: Python<'py>,

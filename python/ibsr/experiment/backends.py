@@ -10,8 +10,8 @@ naming its chunk, after the chunks already running have finished and been yielde
 call of the native core on one thread (the GIL is released inside), so finished units reach
 the store while the study goes on. On Ctrl-C the chunks in flight are cancelled
 (:class:`ibsr.CancelToken`): they stop within a simulated step and their units are not
-stored; every chunk that finished before is in the store. ``ray`` (:mod:`ibsr.experiment.ray_backend`) runs each
-chunk as a Ray task.
+stored; every chunk that finished before is in the store. ``ray``
+(:mod:`ibsr.experiment.ray_backend`) runs each chunk as a Ray task.
 """
 
 from __future__ import annotations

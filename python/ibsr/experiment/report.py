@@ -15,8 +15,8 @@ from typing import IO, Any, TypeVar
 
 from ibsr.experiment.condition import ConditionResult
 from ibsr.experiment.metrics import summarize_condition
-from ibsr.experiment.scenes import scene_label
 from ibsr.experiment.outdir import being_written
+from ibsr.experiment.scenes import scene_label
 from ibsr.experiment.store import RunStore
 
 __all__ = [

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import ibsr
+from ibsr import _core
 
 __all__ = [
     "BACKENDS",
@@ -216,45 +217,49 @@ def resolve(args: _Args) -> _Args:
 SEED_LIMIT = 2**64
 
 #: The largest value of each count option (an ``InvalidParameterError`` above it, exit code
-#: 2 on the command line). ``runs`` is also ``ibsr.run_experiment``'s limit per call.
+#: 2 on the command line), checked before anything is created: the native core's limits
+#: (``ibsr._core.LIMITS``, docs/design.md §9), and the options of this layer alone.
 LIMITS = {
-    "runs": 2**20,
-    "chunk_runs": 2**20,
-    "episodes": 2**20,
-    "steps": 2**24,
+    "runs": _core.LIMITS["runs"],
+    "chunk_runs": _core.LIMITS["runs"],
+    "episodes": _core.LIMITS["episodes"],
+    "steps": _core.LIMITS["steps"],
     "bootstrap": 10**6,
     "threads": 4096,
 }
-#: The most steps one run may record (``episodes * steps``): a run keeps 16 bytes per step
-#: (reward and running mean) until it is stored, so this bounds a run's records at 2 GiB.
-MAX_STEPS_PER_RUN = 2**27
+#: The most steps one run may record (``episodes * steps``; the native core's limit).
+MAX_STEPS_PER_RUN = _core.LIMITS["steps_per_run"]
 
 
 def validate(args: ReproduceArgs | SweepArgs) -> None:
-    """Raise ``ValueError`` naming the option when a count is below 1 or no scene is given,
-    and ``ibsr.ConfigError`` (a ``ValueError`` too) when the seed is not in ``[0, 2**64)``.
+    """Raise ``ibsr.InvalidParameterError`` (a ``ValueError``) naming the option when a count
+    is below 1 or above its limit (:data:`LIMITS`) or no scene is given,
+    ``ibsr.InvalidTypeError`` when a count or the seed is not an integer, and
+    ``ibsr.ConfigError`` when the seed is not in ``[0, 2**64)`` or the backend is unknown.
 
     Names, parameters and files are checked where they are resolved (the learner and task
     configurations, the scenes), before the first run.
     """
-    # Checked before anything is created: the native core would raise a bare OverflowError
-    # at the first run, after the output directory was made.
+    # Checked before anything is created: an error here leaves no output directory behind.
+    if isinstance(args.seed, bool) or not isinstance(args.seed, int):
+        raise ibsr.InvalidTypeError(f"--seed must be an integer, got {args.seed!r}")
     if not 0 <= args.seed < SEED_LIMIT:
         raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    for name in ("runs", "episodes", "steps", "bootstrap", "chunk_runs"):
+    for name in ("runs", "episodes", "steps", "bootstrap", "chunk_runs", "threads"):
         value = getattr(args, name)
+        if value is None and name == "threads":
+            continue  # every core
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ibsr.InvalidTypeError(f"--{_option(name)} must be an integer, got {value!r}")
         if value is None or value < 1:
-            raise ValueError(f"--{name} must be at least 1, got {value}")
-    if args.threads is not None and args.threads < 1:
-        raise ValueError(f"--threads must be at least 1, got {args.threads}")
+            raise ibsr.InvalidParameterError(f"--{_option(name)} must be at least 1, got {value}")
     # Checked before anything is allocated or created (docs/design.md §9): each limit is far
     # above any experiment that finishes in a day, and far below what would exhaust memory.
     for name, limit in LIMITS.items():
         value = getattr(args, name)
         if value is not None and value > limit:
             raise ibsr.InvalidParameterError(
-                f"invalid parameter `--{name.replace('_', '-')}` = {value}: must be at most "
-                f"{limit}"
+                f"invalid parameter `--{_option(name)}` = {value}: must be at most {limit}"
             )
     if args.episodes * args.steps > MAX_STEPS_PER_RUN:
         raise ibsr.InvalidParameterError(
@@ -262,11 +267,16 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
             f"a run's records must hold at most {MAX_STEPS_PER_RUN} steps"
         )
     if not args.scenes:
-        raise ValueError("--scenes needs at least one scene")
+        raise ibsr.InvalidParameterError("--scenes needs at least one scene")
     if args.backend not in BACKENDS:
-        raise ValueError(
+        raise ibsr.ConfigError(
             f"unknown backend {args.backend!r}; the backends are {', '.join(BACKENDS)}"
         )
+
+
+def _option(name: str) -> str:
+    """The command-line spelling of a field: ``chunk_runs`` -> ``chunk-runs``."""
+    return name.replace("_", "-")
 
 
 def run_name(task: str, exp_name: str, seed: int, now: float | None = None) -> str:

@@ -19,10 +19,10 @@ from typing import IO, Any, TypeVar
 
 from ibsr.experiment.backends import Backend, LocalBackend
 from ibsr.experiment.environment import environment_info
+from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.ray_backend import RayBackend
 from ibsr.experiment.settings import BACKENDS, ReproduceArgs, SweepArgs, output_dir
-from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.store import ConfigMismatchError, RunStore
 from ibsr.experiment.units import Chunk, ConditionSpec, Protocol
 
@@ -202,8 +202,6 @@ def run_and_report(
         run_wall = run_study(
             store, protocol, backend, chunk_runs=args.chunk_runs, progress=progress
         )
-        result = write_report(
-            store, figures=not args.no_figures, stream=stream, run_wall=run_wall
-        )
+        result = write_report(store, figures=not args.no_figures, stream=stream, run_wall=run_wall)
         mark_complete(store.path.parent)
         return result
