@@ -61,6 +61,8 @@ anything = st.one_of(
     st.lists(ints, max_size=4),
     arrays(),
 )
+# (state, action, reward, next_state, next_action, terminal) of a learning step.
+transitions = st.tuples(anything, anything, floats, anything, anything, st.booleans())
 # Counts a valid draw keeps small (a valid large one would just run for long).
 sizes = st.one_of(st.sampled_from([-1, 0, 1, 2, 3, 2**30, 2**63, 2**64, 10**12]), anything)
 
@@ -99,7 +101,7 @@ def test_agent_construction(name, seed, n_actions, key, value):
 @given(
     state=anything,
     heuristic=st.one_of(st.none(), anything),
-    transition=st.tuples(anything, anything, floats, anything, anything, st.booleans()),
+    transition=transitions,
 )
 def test_agent_act_and_learn(state, heuristic, transition):
     for preset in ("q-sr", "tosl-ibsr"):
@@ -132,7 +134,7 @@ def test_agent_train_and_evaluate(episodes, steps, seed, goal_mode, latch_steps,
     gamma=floats,
     lam=floats,
     q0=st.one_of(st.none(), arrays()),
-    transition=st.tuples(anything, anything, floats, anything, anything, st.booleans()),
+    transition=transitions,
     q=arrays(),
 )
 def test_learners(n_states, n_actions, alpha, gamma, lam, q0, transition, q):
@@ -210,3 +212,16 @@ def test_run_experiment(n_runs, episodes, steps, seed, threads, first_run, agent
 def test_experiment_settings(changes):
     args = dataclasses.replace(ReproduceArgs(), **changes)
     _only_ibsr_errors(lambda: validate(resolve(args)))
+
+
+VEC_ENV = gymnasium.make_vec("ibsr/Maze4x4-v0", num_envs=3, vectorization_mode="vector_entry_point")
+
+
+@FUZZ
+@given(
+    actions=st.one_of(anything, st.lists(anything, max_size=4)),
+    seed=st.one_of(st.none(), st.integers(0, 2**32)),
+)
+def test_vector_env_step(actions, seed):
+    VEC_ENV.reset(seed=seed)
+    _only_ibsr_errors(VEC_ENV.step, actions)

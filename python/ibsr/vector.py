@@ -232,7 +232,15 @@ class NavigationVectorEnv(VectorEnv[npt.NDArray[np.int64], npt.NDArray[np.int64]
     def _checked_actions(self, actions: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """The actions as a contiguous int64 array of shape (num_envs,); the range of each
         entry is checked in Rust, which names the first bad one."""
-        array = actions if type(actions) is np.ndarray else np.asarray(actions)
+        if type(actions) is np.ndarray:
+            array = actions
+        else:
+            try:
+                array = np.asarray(actions)
+            except (ValueError, TypeError) as e:  # ragged nesting, unreadable objects
+                raise _core.InvalidTypeError(
+                    f"`actions` must be an integer array of shape ({self.num_envs},): {e}"
+                ) from e
         if array.shape != (self.num_envs,):
             raise _core.ShapeMismatchError(
                 f"shape mismatch for `actions`: expected ({self.num_envs},), got {array.shape}"

@@ -184,7 +184,7 @@ pub fn run_experiment<'py>(
             }
             let outcome = worker
                 .join()
-                .unwrap_or_else(|payload| Err(payload))
+                .unwrap_or_else(Err)
                 .map_err(|payload| panic_err(payload.as_ref()));
             (outcome, interrupt, callback_error)
         })
