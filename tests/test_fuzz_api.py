@@ -1,10 +1,11 @@
 """A hostile-argument campaign over the public Python API (docs/design.md §9): hypothesis
 draws NaN, infinities, huge and negative integers, strings, bools, None and arrays of every
 dtype and shape for the arguments of the constructors, ``Task.step``/``reset``, ``Agent.*``,
-the learners, the state space, the Gymnasium env, ``run_experiment`` and the experiment
-settings. Whatever it draws, a call either succeeds or raises an ``ibsr.IbsrError``
-subclass: never a ``PanicException``, an ``OverflowError``, a bare ``TypeError`` or
-``RuntimeError``, and never an abort. Derandomised, so a failure reproduces; about 20 s.
+the learners, the state space, the single and vector Gymnasium envs, ``run_experiment`` and
+the experiment settings (2,500 examples). Whatever it draws, a call either succeeds or
+raises an ``ibsr.IbsrError`` subclass: never a ``PanicException``, an ``OverflowError``, a
+bare ``TypeError``, ``ValueError`` or ``RuntimeError``, and never an abort. Derandomised,
+so a failure reproduces; about 25 s.
 
 Arguments pyo3 converts itself (floats such as ``reward``, strings such as ``goal_mode``,
 bools such as ``terminal``) are drawn from their own type only: a value of another type
