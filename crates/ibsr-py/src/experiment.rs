@@ -107,7 +107,8 @@ pub fn run_experiment<'py>(
     cancel: Option<&Bound<'py, PyCancelToken>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let n_runs = bounded_count("n_runs", &n_runs, MAX_RUNS)?;
-    // Run indices are u64 seeds' inputs: any start below 2^63 leaves room for MAX_RUNS more.
+    // Below 2^63 - MAX_RUNS, `first_run + n_runs` cannot overflow (and fits the u64 a run's
+    // index becomes in its seeds).
     let first_run = bounded_count("first_run", &first_run, (1 << 63) - MAX_RUNS)?;
     let runs = first_run..first_run + n_runs;
     let threads = threads
