@@ -8,7 +8,7 @@ use rapier2d::parry::shape::Cuboid;
 
 use ibsr_core::gridworld::GridWorld;
 
-use crate::scene::Scene;
+use crate::scene::{Obstacle, Scene};
 
 /// The 8 compass moves and "stay", in the grid task's action order: E, NE, N, NW, W, SW, S,
 /// SE, stay, as `(dx, dy)` cell offsets — `ibsr-core`'s move table, shared with its grid
@@ -28,27 +28,22 @@ pub struct CellGrid {
 impl CellGrid {
     /// The cells of `scene`; a cell is blocked when an obstacle overlaps its interior
     /// (touching its boundary does not count).
+    ///
+    /// Each obstacle is tested only against the cells near its bounding box (docs/design.md
+    /// §8): the cost grows with the cells the obstacles cover, not with cells × obstacles.
     pub fn new(scene: &Scene) -> Self {
         let (nx, ny) = scene.grid_shape();
         let c = scene.cell_size();
-        let shrink = 1e-4; // touching along a cell boundary is not overlapping
-        let square = Cuboid::new(Vector::splat((c / 2.0 - shrink) as f32));
-        let shapes: Vec<_> = scene
-            .obstacles()
-            .iter()
-            .map(crate::shapes::obstacle_shape)
-            .collect();
+        let test = CellTest::new(c);
         let mut blocked = vec![false; nx * ny];
-        for j in 0..ny {
-            for i in 0..nx {
-                let centre =
-                    Vector::new(((i as f64 + 0.5) * c) as f32, ((j as f64 + 0.5) * c) as f32);
-                let cell_pose = RPose::from_translation(centre);
-                blocked[j * nx + i] = shapes.iter().any(|(p, s)| {
-                    intersection_test(&cell_pose, &square, p, s)
-                        .map(|r| r.intersecting)
-                        .unwrap_or(true)
-                });
+        for o in scene.obstacles() {
+            let (pose, shape) = crate::shapes::obstacle_shape(o);
+            let (is, js) = candidate_cells(o, c, nx, ny);
+            for j in js {
+                for i in is.clone() {
+                    let k = j * nx + i;
+                    blocked[k] = blocked[k] || test.overlaps(i, j, &pose, &shape);
+                }
             }
         }
         CellGrid {
@@ -166,6 +161,64 @@ impl CellGrid {
         }
         None
     }
+}
+
+/// The overlap test of one cell against one obstacle, in single precision like rapier: the
+/// cell as a parry square shrunk by 0.1 mm, so that touching along a cell boundary is not
+/// overlapping.
+struct CellTest {
+    cell_size: f64,
+    square: Cuboid,
+}
+
+impl CellTest {
+    fn new(cell_size: f64) -> Self {
+        let shrink = 1e-4;
+        CellTest {
+            cell_size,
+            square: Cuboid::new(Vector::splat((cell_size / 2.0 - shrink) as f32)),
+        }
+    }
+
+    /// Whether cell `(i, j)` overlaps the obstacle cuboid `shape` at `pose` (a pair parry
+    /// cannot test counts as overlapping).
+    fn overlaps(&self, i: usize, j: usize, pose: &RPose, shape: &Cuboid) -> bool {
+        let c = self.cell_size;
+        let centre = Vector::new(((i as f64 + 0.5) * c) as f32, ((j as f64 + 0.5) * c) as f32);
+        intersection_test(&RPose::from_translation(centre), &self.square, pose, shape)
+            .map(|r| r.intersecting)
+            .unwrap_or(true)
+    }
+}
+
+/// The cells (column and row ranges, clipped to the `nx × ny` grid) that obstacle `o` may
+/// overlap: those meeting its bounding box grown by one cell plus a relative 10⁻⁵ of the
+/// largest coordinate involved. The overlap test runs in `f32` (rounding of the order of
+/// 10⁻⁷ relative) and fails on a cell's own axes whenever the box is clear of the cell, so
+/// every cell outside these ranges tests clear — the ranges only skip work.
+fn candidate_cells(
+    o: &Obstacle,
+    c: f64,
+    nx: usize,
+    ny: usize,
+) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+    let corners = o.corners();
+    let extent = |k: usize| {
+        let lo = corners.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+        let hi = corners
+            .iter()
+            .map(|p| p[k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
+    let range = |(lo, hi): (f64, f64), n: usize| {
+        let slack = c + 1e-5 * lo.abs().max(hi.abs()).max(n as f64 * c);
+        // Casts saturate: far below the grid gives 0, far above gives n.
+        let first = ((lo - slack) / c).floor().max(0.0) as usize;
+        let last = (((hi + slack) / c).floor() as usize).saturating_add(1);
+        first.min(n)..last.min(n)
+    };
+    (range(extent(0), nx), range(extent(1), ny))
 }
 
 /// Core's grid world over a scene's cells: a cell is a wall when it is blocked
