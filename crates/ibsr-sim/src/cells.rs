@@ -237,7 +237,11 @@ fn candidate_cells(
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn gridworld_of_scene(scene: &Scene) -> ibsr_core::Result<GridWorld> {
-    let cells = CellGrid::new(scene);
+    gridworld_of_cells(scene, &CellGrid::new(scene))
+}
+
+/// [`gridworld_of_scene`] with the scene's cells already built.
+pub(crate) fn gridworld_of_cells(scene: &Scene, cells: &CellGrid) -> ibsr_core::Result<GridWorld> {
     let (nx, ny) = cells.shape();
     let walls: Vec<[usize; 2]> = (0..ny)
         .flat_map(|j| (0..nx).map(move |i| [i, j]))

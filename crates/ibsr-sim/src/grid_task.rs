@@ -1,6 +1,8 @@
 //! The `grid` task (the paper's §2.3 and §V, docs/design.md §6): cells, 9 compass moves, each
 //! executed by a wheel-speed controller on the physical robot.
 
+use std::sync::Arc;
+
 use ibsr_core::{Discretiser, Env, StateSpace, Transition};
 use serde::{Deserialize, Serialize};
 
@@ -13,6 +15,7 @@ use crate::reward::RewardConfig;
 use crate::robot::{MAX_WHEEL_SPEED, WHEEL_BASE, WHEEL_RADIUS, WheelSpeeds};
 use crate::scene::Scene;
 use crate::sonar::SonarNoise;
+use crate::statics::SceneStatics;
 use crate::world::PhysicsConfig;
 
 /// Names of the grid task's actions, in index order.
@@ -147,7 +150,7 @@ impl GridTaskConfig {
 pub struct GridTask {
     nav: Navigation,
     config: GridTaskConfig,
-    cells: CellGrid,
+    cells: Arc<CellGrid>,
     space: StateSpace,
     sonar_levels: Discretiser,
 }
@@ -155,8 +158,18 @@ pub struct GridTask {
 impl GridTask {
     /// A grid task in `scene`.
     pub fn new(scene: Scene, config: GridTaskConfig) -> Result<Self> {
+        Self::with_statics(scene, config, &SceneStatics::default())
+    }
+
+    /// A grid task in `scene` whose cells and walls come from `statics` (the scene's, shared
+    /// with other tasks in it).
+    pub(crate) fn with_statics(
+        scene: Scene,
+        config: GridTaskConfig,
+        statics: &SceneStatics,
+    ) -> Result<Self> {
         config.validate()?;
-        let cells = CellGrid::new(&scene);
+        let cells = statics.cells(&scene);
         let (nx, ny) = cells.shape();
         let mut sizes = vec![nx, ny];
         if config.heading_sectors > 0 {
@@ -167,8 +180,10 @@ impl GridTask {
             sizes.extend([sonar_levels.n_levels(); 3]);
         }
         let space = StateSpace::new(sizes)?;
+        let walls = statics.walls(&scene);
         let nav = Navigation::new(
             scene,
+            walls,
             config.physics,
             config.reward,
             config.noise,

@@ -60,6 +60,7 @@ pub mod rosmap;
 pub mod scene;
 mod shapes;
 pub mod sonar;
+mod statics;
 pub mod task;
 pub mod vec_task;
 pub mod wheels_task;
@@ -83,7 +84,7 @@ pub use sonar::SonarNoise;
 pub use task::{AnyTask, BuildError, TaskKind, TaskSpec};
 pub use vec_task::{MAX_ENVS, StepBuffers, VecTask};
 pub use wheels_task::{WHEELS_ACTIONS, WheelsTask, WheelsTaskConfig};
-pub use world::{PhysicsConfig, World};
+pub use world::{PhysicsConfig, Walls, World};
 
 /// rapier2d, re-exported so that users get the exact version ibsr-sim is built with
 /// (and nalgebra as `rapier2d::na`).

@@ -8,7 +8,9 @@ use crate::reward::RewardConfig;
 use crate::robot::{N_SONARS, SONAR_RANGE, WheelSpeeds};
 use crate::scene::Scene;
 use crate::sonar::SonarNoise;
-use crate::world::{PhysicsConfig, World};
+use std::sync::Arc;
+
+use crate::world::{PhysicsConfig, Walls, World};
 
 /// The accessors every task driving the robot has (`scene`, `pose`, `sonar`, `trajectory`,
 /// `goal_radius`, `time`, `render`, `world`), written once for the tasks' `impl` blocks; the
@@ -85,6 +87,7 @@ impl StepOutcome {
 #[derive(Debug)]
 pub(crate) struct Navigation {
     scene: Scene,
+    walls: Arc<Walls>,
     physics: PhysicsConfig,
     pub world: World,
     reward: RewardConfig,
@@ -96,8 +99,11 @@ pub(crate) struct Navigation {
 }
 
 impl Navigation {
+    /// The navigation state in `scene`, whose static colliders are `walls` (built from the
+    /// same scene, possibly shared with other tasks).
     pub fn new(
         scene: Scene,
+        walls: Arc<Walls>,
         physics: PhysicsConfig,
         reward: RewardConfig,
         noise: SonarNoise,
@@ -110,9 +116,10 @@ impl Navigation {
             Some(r) => crate::error::check_positive("goal_radius", r)?,
             None => scene.goal().radius,
         };
-        let world = World::new(&scene, &physics)?;
+        let world = World::in_walls(&walls, &physics, scene.start_pose())?;
         let mut nav = Navigation {
             scene,
+            walls,
             physics,
             world,
             reward,
@@ -126,10 +133,10 @@ impl Navigation {
         Ok(nav)
     }
 
-    /// Rebuilds the world from the scene (so that a reused task replays bit-identically) and
+    /// Rebuilds the world from the scene's walls (so that a reused task replays bit-identically) and
     /// reseeds the noise.
     pub fn reset(&mut self, seed: u64) -> Result<()> {
-        self.world = World::new(&self.scene, &self.physics)?;
+        self.world = World::in_walls(&self.walls, &self.physics, self.scene.start_pose())?;
         self.rng = Rng::new(seed);
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());

@@ -22,13 +22,16 @@ use std::str::FromStr;
 use ibsr_core::gridworld::GridWorld;
 use ibsr_core::{Env, StateSpace, Transition};
 
-use crate::cells::gridworld_of_scene;
+use std::sync::Arc;
+
+use crate::cells::gridworld_of_cells;
 use crate::config::TaskConfig;
 use crate::error::SimError;
 use crate::grid_task::GridTask;
 use crate::pose::Pose;
 use crate::robot::N_SONARS;
 use crate::scene::Scene;
+use crate::statics::SceneStatics;
 use crate::wheels_task::WheelsTask;
 
 /// A kind of task, by the name ibsr's Python API and command line use (`"grid"`,
@@ -203,12 +206,16 @@ impl Env for AnyTask {
 /// What builds a task: its kind, its scene, and its configuration overrides (a JSON-like
 /// object of the task's configuration fields; unknown fields are errors).
 ///
-/// Experiments build one fresh task per run from the same spec, on worker threads.
+/// Experiments build one fresh task per run from the same spec, on worker threads. The
+/// scene's static parts (its cells and walls) are built by the first task that needs them
+/// and shared by every later task of the spec and of its clones (docs/design.md §8): each
+/// task is still the one its own constructor (e.g. [`GridTask::new`]) would build.
 #[derive(Debug, Clone)]
 pub struct TaskSpec {
     kind: TaskKind,
     scene: Scene,
     params: Option<serde_json::Value>,
+    statics: Arc<SceneStatics>,
 }
 
 /// Why a spec cannot build its task.
@@ -240,6 +247,7 @@ impl TaskSpec {
             kind,
             scene,
             params,
+            statics: Arc::default(),
         }
     }
 
@@ -258,18 +266,29 @@ impl TaskSpec {
         Ok(match self.kind {
             TaskKind::Grid => {
                 let config = self.config()?;
-                AnyTask::Grid(Box::new(GridTask::new(self.scene.clone(), config)?))
+                AnyTask::Grid(Box::new(GridTask::with_statics(
+                    self.scene.clone(),
+                    config,
+                    &self.statics,
+                )?))
             }
             TaskKind::Wheels => {
                 let config = self.config()?;
-                AnyTask::Wheels(Box::new(WheelsTask::new(self.scene.clone(), config)?))
+                AnyTask::Wheels(Box::new(WheelsTask::with_statics(
+                    self.scene.clone(),
+                    config,
+                    &self.statics,
+                )?))
             }
             TaskKind::GridWorld => {
                 if let Some(p) = &self.params {
                     return Err(BuildError::GridWorldParams(p.to_string()));
                 }
                 AnyTask::GridWorld {
-                    world: Box::new(gridworld_of_scene(&self.scene)?),
+                    world: Box::new(gridworld_of_cells(
+                        &self.scene,
+                        &self.statics.cells(&self.scene),
+                    )?),
                     scene: Some(Box::new(self.scene.clone())),
                 }
             }
@@ -344,6 +363,64 @@ mod tests {
             assert_eq!(task.state_space().n_states(), n_states, "{kind}");
             assert_eq!(task.scene(), Some(&scene));
             assert_eq!(task.config().is_some(), kind != TaskKind::GridWorld);
+        }
+    }
+
+    /// Steps `task` through `episodes` episodes of a fixed action stream; returns every
+    /// transition and pose, bit for bit.
+    fn trace(task: &mut AnyTask, episodes: u64) -> Vec<(usize, u64, bool, [u64; 3])> {
+        let mut out = Vec::new();
+        for episode in 0..episodes {
+            task.reset(episode).unwrap();
+            for k in 0..12 {
+                let t = task
+                    .step((k * 5 + episode as usize) % task.n_actions())
+                    .unwrap();
+                let p = task.pose().unwrap_or(Pose::new(0.0, 0.0, 0.0));
+                let pose = [p.x.to_bits(), p.y.to_bits(), p.theta.to_bits()];
+                out.push((t.next_state, t.reward.to_bits(), t.terminated, pose));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn tasks_of_one_spec_share_the_scene_statics_and_behave_as_fresh_tasks() {
+        let scene = Scene::builtin("scatter6x6").unwrap();
+        for kind in TaskKind::ALL {
+            let spec = TaskSpec::new(kind, scene.clone(), None);
+            let first = spec.build().unwrap();
+            let clone = spec.clone();
+            let mut again = clone.build().unwrap();
+            match (&first, &again) {
+                (AnyTask::Grid(a), AnyTask::Grid(b)) => {
+                    assert!(std::ptr::eq(a.cells(), b.cells()));
+                    assert!(std::ptr::eq(
+                        a.world().targets().as_ptr(),
+                        b.world().targets().as_ptr()
+                    ));
+                }
+                (AnyTask::Wheels(a), AnyTask::Wheels(b)) => assert!(std::ptr::eq(
+                    a.world().targets().as_ptr(),
+                    b.world().targets().as_ptr()
+                )),
+                (AnyTask::GridWorld { .. }, AnyTask::GridWorld { .. }) => {}
+                _ => panic!("{kind}: the spec built two kinds"),
+            }
+            // Against tasks built from scratch by their own constructors.
+            let mut fresh = match kind {
+                TaskKind::Grid => AnyTask::Grid(Box::new(
+                    GridTask::new(scene.clone(), Default::default()).unwrap(),
+                )),
+                TaskKind::Wheels => AnyTask::Wheels(Box::new(
+                    WheelsTask::new(scene.clone(), Default::default()).unwrap(),
+                )),
+                TaskKind::GridWorld => AnyTask::GridWorld {
+                    world: Box::new(crate::cells::gridworld_of_scene(&scene).unwrap()),
+                    scene: None,
+                },
+            };
+            assert_eq!(trace(&mut again, 3), trace(&mut fresh, 3), "{kind}");
         }
     }
 }

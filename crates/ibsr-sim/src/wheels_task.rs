@@ -10,6 +10,7 @@ use crate::reward::RewardConfig;
 use crate::robot::{WheelSpeeds, integrate};
 use crate::scene::Scene;
 use crate::sonar::SonarNoise;
+use crate::statics::SceneStatics;
 use crate::world::PhysicsConfig;
 
 /// The 9 actions' wheel speeds `(left, right)` in rad/s, index `3·i + j` for left speed
@@ -133,6 +134,16 @@ pub struct WheelsTask {
 impl WheelsTask {
     /// A wheels task in `scene`.
     pub fn new(scene: Scene, config: WheelsTaskConfig) -> Result<Self> {
+        Self::with_statics(scene, config, &SceneStatics::default())
+    }
+
+    /// A wheels task in `scene` whose walls come from `statics` (the scene's, shared with
+    /// other tasks in it).
+    pub(crate) fn with_statics(
+        scene: Scene,
+        config: WheelsTaskConfig,
+        statics: &SceneStatics,
+    ) -> Result<Self> {
         config.validate()?;
         let sonar_levels = Discretiser::new(config.sonar_bounds.clone())?;
         let k = sonar_levels.n_levels();
@@ -144,8 +155,10 @@ impl WheelsTask {
             k,
             k,
         ])?;
+        let walls = statics.walls(&scene);
         let nav = Navigation::new(
             scene,
+            walls,
             config.physics,
             config.reward,
             config.noise,

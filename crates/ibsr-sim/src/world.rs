@@ -14,9 +14,11 @@
 //! Rapier allows contacts to overlap by at most its allowed linear error (about 1 mm with
 //! the default parameters); the wall tests bound the penetration depth by 5 mm.
 
+use std::sync::Arc;
+
 use rapier2d::math::Vector;
 use rapier2d::prelude::{
-    ColliderBuilder, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
 use crate::error::{Result, SimError};
@@ -73,11 +75,50 @@ impl PhysicsConfig {
     }
 }
 
+/// A scene's static colliders, built once and shared by every world of the scene
+/// (docs/design.md §8): the rapier collider set of the walls and obstacles, as inserted into
+/// an empty world, and the same rectangles prepared as sonar targets. A world copies the
+/// collider set (rapier's shapes are shared, not rebuilt) and shares the targets, so it is
+/// the world [`World::with_robot_at`] builds from scratch, entry for entry.
+#[derive(Clone)]
+pub struct Walls {
+    colliders: ColliderSet,
+    targets: Arc<[SonarTarget]>,
+}
+
+impl Walls {
+    /// The colliders of `scene` ([`Scene::colliders`]: obstacles, then boundary walls).
+    pub fn new(scene: &Scene) -> Walls {
+        let obstacles = scene.colliders();
+        let mut colliders = ColliderSet::new();
+        for o in &obstacles {
+            let (opose, shape) = crate::shapes::obstacle_shape(o);
+            colliders.insert(
+                ColliderBuilder::cuboid(shape.half_extents.x, shape.half_extents.y)
+                    .position(opose)
+                    .friction(0.0),
+            );
+        }
+        Walls {
+            colliders,
+            targets: obstacles.iter().map(SonarTarget::new).collect(),
+        }
+    }
+}
+
+impl std::fmt::Debug for Walls {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Walls")
+            .field("n_colliders", &self.targets.len())
+            .finish()
+    }
+}
+
 /// A scene's rapier world with the robot in it.
 pub struct World {
     physics: PhysicsWorld,
     robot: RigidBodyHandle,
-    targets: Vec<SonarTarget>,
+    targets: Arc<[SonarTarget]>,
     wheels: WheelSpeeds,
     time: f64,
     dt: f64,
@@ -104,6 +145,13 @@ impl World {
     /// obstacles, unlike a scene's start pose: a robot placed inside a wall is in contact
     /// from the first step).
     pub fn with_robot_at(scene: &Scene, config: &PhysicsConfig, pose: Pose) -> Result<World> {
+        Self::in_walls(&Walls::new(scene), config, pose)
+    }
+
+    /// The world of the scene whose static colliders are `walls` ([`Walls::new`]), with the
+    /// robot at `pose`: the same world as [`World::with_robot_at`] on that scene, without
+    /// rebuilding the colliders.
+    pub fn in_walls(walls: &Walls, config: &PhysicsConfig, pose: Pose) -> Result<World> {
         config.validate()?;
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
             return Err(SimError::invalid(
@@ -130,16 +178,9 @@ impl World {
         physics
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
-        let colliders = scene.colliders();
-        for o in &colliders {
-            let (opose, shape) = crate::shapes::obstacle_shape(o);
-            physics.insert_collider(
-                ColliderBuilder::cuboid(shape.half_extents.x, shape.half_extents.y)
-                    .position(opose)
-                    .friction(0.0),
-                None,
-            );
-        }
+        // The static colliders, as `Walls::new` inserted them into an empty set: the same
+        // handles and pending changes as inserting them here one by one.
+        physics.colliders = walls.colliders.clone();
         let half = crate::shapes::body_cuboid().half_extents;
         let inertia = robot::MASS
             * ((robot::BODY_LENGTH.powi(2) + robot::BODY_WIDTH.powi(2)) / 12.0
@@ -158,11 +199,10 @@ impl World {
             .density(0.0)
             .friction(0.0);
         let (robot, _) = physics.insert(body, collider);
-        let targets = colliders.iter().map(SonarTarget::new).collect();
         Ok(World {
             physics,
             robot,
-            targets,
+            targets: Arc::clone(&walls.targets),
             wheels: WheelSpeeds::default(),
             time: 0.0,
             dt: config.dt,
