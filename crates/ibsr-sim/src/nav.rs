@@ -129,19 +129,26 @@ impl Navigation {
             sonar: [SONAR_RANGE; N_SONARS],
             trajectory: Vec::new(),
         };
-        nav.reset(0)?;
+        // The world is fresh: start the episode in it rather than build another.
+        nav.start_episode(0);
         Ok(nav)
     }
 
-    /// Rebuilds the world from the scene's walls (so that a reused task replays bit-identically) and
-    /// reseeds the noise.
+    /// Rebuilds the world from the scene's walls (so that a reused task replays
+    /// bit-identically) and reseeds the noise.
     pub fn reset(&mut self, seed: u64) -> Result<()> {
         self.world = World::in_walls(&self.walls, &self.physics, self.scene.start_pose())?;
+        self.start_episode(seed);
+        Ok(())
+    }
+
+    /// Starts an episode in a freshly built world: reseeds the noise, clears the
+    /// trajectory, senses.
+    fn start_episode(&mut self, seed: u64) {
         self.rng = Rng::new(seed);
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());
         self.sense();
-        Ok(())
     }
 
     /// Refreshes the sonar readings (noise applied).
