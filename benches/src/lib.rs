@@ -34,16 +34,9 @@ pub fn office_map(dir: &Path) -> Result<Scene, SimError> {
     let mut pixels = vec![254u8; n * n];
     let centre = |k: usize| (k as f64 + 0.5) * res;
     for o in office.obstacles() {
-        let corners = o.corners();
+        let bounds = o.bounds();
         let span = |axis: usize| {
-            let lo = corners
-                .iter()
-                .map(|c| c[axis])
-                .fold(f64::INFINITY, f64::min);
-            let hi = corners
-                .iter()
-                .map(|c| c[axis])
-                .fold(f64::NEG_INFINITY, f64::max);
+            let [lo, hi] = bounds[axis];
             ((lo / res).floor().max(0.0) as usize)..((hi / res).ceil() as usize).min(n)
         };
         for row_up in span(1) {

@@ -202,23 +202,15 @@ fn candidate_cells(
     nx: usize,
     ny: usize,
 ) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
-    let corners = o.corners();
-    let extent = |k: usize| {
-        let lo = corners.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
-        let hi = corners
-            .iter()
-            .map(|p| p[k])
-            .fold(f64::NEG_INFINITY, f64::max);
-        (lo, hi)
-    };
-    let range = |(lo, hi): (f64, f64), n: usize| {
+    let [x, y] = o.bounds();
+    let range = |[lo, hi]: [f64; 2], n: usize| {
         let slack = c + 1e-5 * lo.abs().max(hi.abs()).max(n as f64 * c);
         // Casts saturate: far below the grid gives 0, far above gives n.
         let first = ((lo - slack) / c).floor().max(0.0) as usize;
         let last = (((hi + slack) / c).floor() as usize).saturating_add(1);
         first.min(n)..last.min(n)
     };
-    (range(extent(0), nx), range(extent(1), ny))
+    (range(x, nx), range(y, ny))
 }
 
 /// Core's grid world over a scene's cells: a cell is a wall when it is blocked

@@ -50,6 +50,27 @@ impl Obstacle {
         })
     }
 
+    /// The axis-aligned bounding box `[[x_min, x_max], [y_min, y_max]]` of the corners.
+    ///
+    /// ```
+    /// use ibsr_sim::Obstacle;
+    /// let o = Obstacle { center: [1.0, 2.0], size: [2.0, 2.0], angle_deg: 45.0 };
+    /// let [[x0, x1], [y0, y1]] = o.bounds();
+    /// let r = 2f64.sqrt();
+    /// assert!((x0 - (1.0 - r)).abs() < 1e-12 && (x1 - (1.0 + r)).abs() < 1e-12);
+    /// assert!((y0 - (2.0 - r)).abs() < 1e-12 && (y1 - (2.0 + r)).abs() < 1e-12);
+    /// ```
+    pub fn bounds(&self) -> [[f64; 2]; 2] {
+        let corners = self.corners();
+        [0, 1].map(|axis| {
+            corners
+                .iter()
+                .fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], c| {
+                    [lo.min(c[axis]), hi.max(c[axis])]
+                })
+        })
+    }
+
     /// Whether the point lies inside or on the rectangle.
     pub fn contains(&self, p: [f64; 2]) -> bool {
         let (s, c) = self.angle().sin_cos();

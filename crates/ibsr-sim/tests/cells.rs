@@ -183,7 +183,7 @@ fn a_wall_touching_a_cell_boundary_blocks_only_the_cells_it_covers() {
 fn a_ros_map_with_speckle_blocks_the_brute_force_cells() {
     let (w, h, res) = (600usize, 400usize, 0.05);
     let mut px = vec![254u8; w * h];
-    let mut fill = |px: &mut Vec<u8>, c0: usize, c1: usize, r0: usize, r1: usize, v: u8| {
+    let fill = |px: &mut Vec<u8>, c0: usize, c1: usize, r0: usize, r1: usize, v: u8| {
         for r in r0..r1 {
             for c in c0..c1 {
                 px[r * w + c] = v;
@@ -206,7 +206,7 @@ fn a_ros_map_with_speckle_blocks_the_brute_force_cells() {
     for _ in 0..900 {
         let (r, c) = (rng.below(h), rng.below(w));
         // Leave the start (bottom left) and goal (bottom right) areas clear.
-        if r > 330 && (c < 40 || c > 560) {
+        if r > 330 && !(40..=560).contains(&c) {
             continue;
         }
         px[r * w + c] = 0;
