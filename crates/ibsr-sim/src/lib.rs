@@ -6,7 +6,7 @@
 //! - [`World`]: a scene's rapier world — static walls, the robot a dynamic body driven by
 //!   wheel speeds ([`WheelSpeeds`], differential drive, exact per sub-step), never passing
 //!   through walls; [`World::sonar`] reads the exact nearest obstacle in each 30° cone
-//!   ([`sonar`]).
+//!   ([`sonar`]); [`Walls`]: a scene's static colliders, built once and shared by its worlds.
 //! - [`Scene`]: TOML scene files, validated once when built ([`SceneParts`]), the built-in
 //!   `maze4x4` and `scatter6x6`, ROS `map_server` maps ([`rosmap`]), generated `scatter`,
 //!   `maze` and `office` scenes ([`generate()`], checked by [`passability`]); [`CellGrid`]:
@@ -15,7 +15,8 @@
 //!   [`GridTaskConfig`] / [`WheelsTaskConfig`] ([`TaskConfig`]: serde, JSON overrides);
 //!   rewards in [`reward`].
 //! - [`TaskSpec`] and [`AnyTask`]: the task registry, every [`TaskKind`] behind one `Env`
-//!   ([`task`]); [`cells::gridworld_of_scene`]: core's grid world over a scene's cells.
+//!   ([`task`]; the tasks of one spec share the scene's cells and walls);
+//!   [`cells::gridworld_of_scene`]: core's grid world over a scene's cells.
 //! - [`VecTask`]: many tasks stepped as one batch across cores, with Gymnasium's autoreset.
 //! - [`odometry`] and [`localisation`]: noisy dead reckoning ([`OdometryNoise`],
 //!   [`DeadReckoning`]) and Monte Carlo localisation ([`Mcl`]) in a known map.
