@@ -8,7 +8,9 @@ use crate::reward::RewardConfig;
 use crate::robot::{N_SONARS, SONAR_RANGE, WheelSpeeds};
 use crate::scene::Scene;
 use crate::sonar::SonarNoise;
-use crate::world::{PhysicsConfig, World};
+use std::sync::Arc;
+
+use crate::world::{PhysicsConfig, Walls, World};
 
 /// The accessors every task driving the robot has (`scene`, `pose`, `sonar`, `trajectory`,
 /// `goal_radius`, `time`, `render`, `world`), written once for the tasks' `impl` blocks; the
@@ -85,6 +87,7 @@ impl StepOutcome {
 #[derive(Debug)]
 pub(crate) struct Navigation {
     scene: Scene,
+    walls: Arc<Walls>,
     physics: PhysicsConfig,
     pub world: World,
     reward: RewardConfig,
@@ -96,8 +99,11 @@ pub(crate) struct Navigation {
 }
 
 impl Navigation {
+    /// The navigation state in `scene`, whose static colliders are `walls` (built from the
+    /// same scene, possibly shared with other tasks).
     pub fn new(
         scene: Scene,
+        walls: Arc<Walls>,
         physics: PhysicsConfig,
         reward: RewardConfig,
         noise: SonarNoise,
@@ -110,9 +116,10 @@ impl Navigation {
             Some(r) => crate::error::check_positive("goal_radius", r)?,
             None => scene.goal().radius,
         };
-        let world = World::new(&scene, &physics)?;
+        let world = World::in_walls(&walls, &physics, scene.start_pose())?;
         let mut nav = Navigation {
             scene,
+            walls,
             physics,
             world,
             reward,
@@ -122,19 +129,26 @@ impl Navigation {
             sonar: [SONAR_RANGE; N_SONARS],
             trajectory: Vec::new(),
         };
-        nav.reset(0)?;
+        // The world is fresh: start the episode in it rather than build another.
+        nav.start_episode(0);
         Ok(nav)
     }
 
-    /// Rebuilds the world from the scene (so that a reused task replays bit-identically) and
-    /// reseeds the noise.
+    /// Rebuilds the world from the scene's walls (so that a reused task replays
+    /// bit-identically) and reseeds the noise.
     pub fn reset(&mut self, seed: u64) -> Result<()> {
-        self.world = World::new(&self.scene, &self.physics)?;
+        self.world = World::in_walls(&self.walls, &self.physics, self.scene.start_pose())?;
+        self.start_episode(seed);
+        Ok(())
+    }
+
+    /// Starts an episode in a freshly built world: reseeds the noise, clears the
+    /// trajectory, senses.
+    fn start_episode(&mut self, seed: u64) {
         self.rng = Rng::new(seed);
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());
         self.sense();
-        Ok(())
     }
 
     /// Refreshes the sonar readings (noise applied).
