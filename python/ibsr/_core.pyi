@@ -337,6 +337,10 @@ class Task:
     def position(self) -> tuple[float, float]: ...
     @property
     def pose(self) -> tuple[float, float, float] | None: ...
+    @property
+    def estimated_pose(self) -> tuple[float, float, float] | None: ...
+    @property
+    def localisation_errors(self) -> _FloatArray: ...
     def render(
         self,
         *,
@@ -432,6 +436,8 @@ def run_experiment(
     ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64 (-1: never);
     ``collisions``, ``traps``, ``goal_steps``, ``learning_steps`` (episodes,) int64;
     ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
+    ``localisation_error`` (episodes,) float64, the mean per step, only for a task whose
+    ``pose_source`` is not ``truth``;
     ``trajectory`` (episodes, steps + 1, 2) float64 when recorded (row k: the position after
     k steps; back at the start after a restart); ``cpu_learner_s``,
     ``cpu_env_s``, ``cpu_total_s`` float; ``steps`` int; ``seed`` int; ``agent`` str.

@@ -79,12 +79,16 @@ class NavigationEnv(gymnasium.Env[int, int]):
     ``info`` holds ``position`` (x, y) in metres, ``features`` (the state's feature tuple),
     ``heuristic`` (I(s'_a) for every action: metres from each action's predicted next
     position to the goal, what TOSL-iBSR needs), and, for the physical tasks, ``pose``
-    (x, y, theta) and ``sonar`` (16 readings, metres); after a step also ``collision``.
+    (x, y, theta) and ``sonar`` (16 readings, metres); after a step also ``collision``. With a
+    ``pose_source`` other than ``truth`` (docs/design.md §6.2) the observation, features and
+    heuristic come from the estimated pose: ``info`` adds ``estimated_pose`` and, after a
+    step, ``localisation_error`` (metres from the estimated to the true position), while
+    ``position`` and ``pose`` stay the truth.
 
     ## Arguments
     ``scene`` (name, TOML path or Scene), ``task`` (``"grid"``, ``"wheels"`` or
     ``"gridworld"``), ``render_mode`` (``None`` or ``"rgb_array"``), and keyword overrides of
-    the task's configuration.
+    the task's configuration (e.g. ``pose_source="mcl"``, ``odometry={"alpha": [...]}``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (Gymnasium's)
@@ -104,6 +108,7 @@ class NavigationEnv(gymnasium.Env[int, int]):
         self.action_space = cast("spaces.Space[int]", spaces.Discrete(self.task.n_actions))
         self.render_mode = render_mode
         self._state: int | None = None
+        self._estimates_pose = self.task.config.get("pose_source", "truth") != "truth"
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -121,6 +126,8 @@ class NavigationEnv(gymnasium.Env[int, int]):
         self._state = state
         info = self._info()
         info["collision"] = collision
+        if self._estimates_pose:
+            info["localisation_error"] = float(self.task.localisation_errors[-1])
         return state, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
@@ -140,6 +147,8 @@ class NavigationEnv(gymnasium.Env[int, int]):
         if pose is not None:
             info["pose"] = pose
             info["sonar"] = self.task.sonar()
+            if self._estimates_pose:
+                info["estimated_pose"] = self.task.estimated_pose
         return info
 
 

@@ -45,4 +45,11 @@ pub trait Env {
 
     /// The robot's current position `(x, y)` in metres (for path length and trajectories).
     fn position(&self) -> [f64; 2];
+
+    /// How far (m) the position the task's states and heuristic were read from lay from the
+    /// true position after the last step, for a task that estimates its pose; `None` (the
+    /// default) for one that sees the truth. The training loop averages it per episode.
+    fn localisation_error(&self) -> Option<f64> {
+        None
+    }
 }

@@ -164,6 +164,10 @@ pub struct EpisodeStats {
     pub final_average_reward: f64,
     /// Steps actually simulated and learned (the rest, if any, were latched at the goal).
     pub learning_steps: usize,
+    /// Mean over the simulated steps of the environment's [`Env::localisation_error`] (m);
+    /// `None` for an environment that sees its true pose.
+    #[serde(default)]
+    pub localisation_error: Option<f64>,
 }
 
 /// Positions, states and actions of one episode (recorded on request). `positions[0]` and
@@ -378,6 +382,7 @@ pub fn train<E: Env + ?Sized>(
             total_reward: 0.0,
             final_average_reward: 0.0,
             learning_steps: 0,
+            localisation_error: None,
         };
         let mut traps = TrapDetector {
             threshold: config.trap_steps,
@@ -417,6 +422,10 @@ pub fn train<E: Env + ?Sized>(
                         (new_position[0] - position[0]).hypot(new_position[1] - position[1]);
                     position = new_position;
                     stats.collisions += usize::from(tr.collision);
+                    if let Some(error) = env.localisation_error() {
+                        // A running sum here; divided by the steps at the episode's end.
+                        *stats.localisation_error.get_or_insert(0.0) += error;
+                    }
                     if traps.observe(s, a, tr.reward) {
                         stats.trap_count += 1;
                     }
@@ -491,6 +500,9 @@ pub fn train<E: Env + ?Sized>(
         }
         stats.total_reward = sum;
         stats.final_average_reward = sum / n_steps as f64;
+        if let Some(total) = &mut stats.localisation_error {
+            *total /= stats.learning_steps.max(1) as f64;
+        }
         episode_stats.push(stats);
         if let Some(ts) = trajectories.as_mut() {
             ts.push(trajectory);

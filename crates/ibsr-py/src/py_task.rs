@@ -184,6 +184,20 @@ impl PyTask {
         self.inner.pose().map(|p| (p.x, p.y, p.theta))
     }
 
+    /// The pose ``(x, y, theta)`` the learner sees: the ``pose_source``'s estimate (the
+    /// true pose for ``truth``), or None for the grid world.
+    #[getter]
+    fn estimated_pose(&self) -> Option<(f64, f64, f64)> {
+        self.inner.estimated_pose().map(|p| (p.x, p.y, p.theta))
+    }
+
+    /// The localisation error (metres, estimated to true position) of every step since the
+    /// last reset, float64 (steps,); empty for the ``truth`` pose source and the grid world.
+    #[getter]
+    fn localisation_errors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_to_numpy(py, self.inner.localisation_errors())
+    }
+
     /// The 16 sonar readings (metres, capped at the 1 m range), or None for the grid world.
     fn sonar<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.sonar().map(|s| vector_to_numpy(py, &s))

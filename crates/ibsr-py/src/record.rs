@@ -12,7 +12,8 @@ use crate::errors::{Kind, new_err};
 /// `rewards`, `average_reward` (episodes, steps) float64; `reached_goal` (episodes,) bool;
 /// `first_goal_step` (episodes,) int64, −1 for never; `collisions`, `traps`, `goal_steps`,
 /// `learning_steps` (episodes,) int64; `path_length`, `total_reward`, `final_average_reward`
-/// (episodes,) float64; `trajectory` (episodes, steps + 1, 2) float64 when recorded: row k is
+/// (episodes,) float64; `localisation_error` (episodes,) float64, the mean per step, only
+/// for a task whose `pose_source` is not `truth`; `trajectory` (episodes, steps + 1, 2) float64 when recorded: row k is
 /// the position after k steps (an episode latched at the goal repeats its last position; after
 /// a restart it is the start again); `cpu_learner_s`, `cpu_env_s`,
 /// `cpu_total_s` floats; `steps` (simulated steps) int; `seed` int; `agent` str.
@@ -50,6 +51,12 @@ pub fn record_to_dict<'py>(py: Python<'py>, record: &RunRecord) -> PyResult<Boun
     d.set_item("path_length", floats(&|s| s.path_length))?;
     d.set_item("total_reward", floats(&|s| s.total_reward))?;
     d.set_item("final_average_reward", floats(&|s| s.final_average_reward))?;
+    if stats.iter().all(|s| s.localisation_error.is_some()) && !stats.is_empty() {
+        d.set_item(
+            "localisation_error",
+            floats(&|s| s.localisation_error.unwrap_or(f64::NAN)),
+        )?;
+    }
     if let Some(trajectories) = &record.trajectories {
         let mut t = Array3::<f64>::zeros((episodes, steps + 1, 2));
         for (e, trajectory) in trajectories.iter().enumerate().take(episodes) {

@@ -7,8 +7,11 @@ use serde::{Deserialize, Serialize};
 use crate::cells::{CellGrid, MOVES};
 use crate::config::TaskConfig;
 use crate::error::{Result, SimError, check_positive, check_substeps};
+use crate::localisation::MclConfig;
 use crate::nav::{Navigation, front_groups, heading_sector};
+use crate::odometry::OdometryNoise;
 use crate::pose::{Pose, wrap_angle};
+use crate::pose_source::{LocalisationConfig, PoseSource};
 use crate::reward::RewardConfig;
 use crate::robot::{MAX_WHEEL_SPEED, WHEEL_BASE, WHEEL_RADIUS, WheelSpeeds};
 use crate::scene::Scene;
@@ -53,6 +56,13 @@ pub struct GridTaskConfig {
     pub sonar_bounds: Vec<f64>,
     /// Sonar noise (off by default).
     pub noise: SonarNoise,
+    /// Which pose the learner sees (default the truth; docs/design.md §6.2).
+    pub pose_source: PoseSource,
+    /// The wheel odometry's noise (the motion model's α1..α4; off by default), used by the
+    /// `odometry` and `mcl` pose sources.
+    pub odometry: OdometryNoise,
+    /// The filter of the `mcl` pose source.
+    pub mcl: MclConfig,
 }
 
 impl Default for GridTaskConfig {
@@ -77,6 +87,9 @@ impl Default for GridTaskConfig {
             heading_sectors: 0,
             sonar_bounds: Vec::new(),
             noise: SonarNoise::default(),
+            pose_source: PoseSource::default(),
+            odometry: OdometryNoise::default(),
+            mcl: MclConfig::default(),
         }
     }
 }
@@ -116,7 +129,16 @@ impl GridTaskConfig {
             ));
         }
         Discretiser::new(self.sonar_bounds.clone()).map_err(SimError::from)?;
-        Ok(())
+        self.localisation().validate()
+    }
+
+    /// The pose source with its odometry and filter parameters.
+    pub(crate) fn localisation(&self) -> LocalisationConfig {
+        LocalisationConfig {
+            source: self.pose_source,
+            odometry: self.odometry,
+            mcl: self.mcl,
+        }
     }
 }
 
@@ -173,6 +195,7 @@ impl GridTask {
             config.reward,
             config.noise,
             config.goal_radius,
+            &config.localisation(),
         )?;
         Ok(GridTask {
             nav,
@@ -200,14 +223,20 @@ impl GridTask {
         self.cells.cell_of(self.pose().position())
     }
 
-    /// The current state index.
+    /// The cell of the estimated position (the state's cell; [`GridTask::cell`] for the
+    /// `truth` pose source).
+    pub fn estimated_cell(&self) -> (usize, usize) {
+        self.cells.cell_of(self.estimated_pose().position())
+    }
+
+    /// The current state index (from the estimated pose).
     pub fn state(&self) -> usize {
-        let (i, j) = self.cell();
+        let (i, j) = self.estimated_cell();
         let (nx, ny) = self.cells.shape();
         let mut s = i + nx * j;
         let mut stride = nx * ny;
         if self.config.heading_sectors > 0 {
-            s += stride * heading_sector(self.pose().theta, self.config.heading_sectors);
+            s += stride * heading_sector(self.estimated_pose().theta, self.config.heading_sectors);
             stride *= self.config.heading_sectors;
         }
         if !self.config.sonar_bounds.is_empty() {
@@ -220,10 +249,10 @@ impl GridTask {
         s
     }
 
-    /// The centre of the cell move `action` aims at from the current cell (off-grid targets
-    /// lie beyond the boundary, where the wall stops the robot).
+    /// The centre of the cell move `action` aims at from the estimated cell (off-grid targets
+    /// lie beyond the boundary, where the wall stops the robot), in the estimated frame.
     fn target(&self, action: usize) -> [f64; 2] {
-        let (i, j) = self.cell();
+        let (i, j) = self.estimated_cell();
         let (dx, dy) = MOVES[action];
         let c = self.cells.cell_size();
         [
@@ -238,7 +267,9 @@ impl GridTask {
             let n = (self.config.stay_duration / dt).round() as usize;
             return self.nav.drive(n, |_, _, _| Some(WheelSpeeds::default()));
         }
-        let target = self.target(action);
+        // The controller steers by the true pose towards where the robot believes the target
+        // is: with a localisation error it drives to the wrong place, as a real robot would.
+        let target = self.nav.estimated_to_world(self.target(action));
         let cfg = &self.config;
         let max_substeps = (cfg.move_time_limit / dt).ceil() as usize;
         let stall_substeps = ((cfg.stall_time / dt).ceil() as usize).max(1);
@@ -309,7 +340,7 @@ impl Env for GridTask {
                 n_actions: MOVES.len(),
             });
         }
-        let before = self.nav.goal_distance();
+        let before = self.nav.estimated_goal_distance();
         let collision = self.run_move(action);
         let out = self.nav.finish_step(before, collision);
         Ok(out.transition(self.state()))
@@ -318,7 +349,7 @@ impl Env for GridTask {
     fn heuristic(&self, out: &mut [f64]) {
         for (a, h) in out.iter_mut().enumerate().take(MOVES.len()) {
             let t = if MOVES[a] == (0, 0) {
-                let (i, j) = self.cell();
+                let (i, j) = self.estimated_cell();
                 self.cells.centre(i, j)
             } else {
                 self.target(a)
@@ -329,5 +360,9 @@ impl Env for GridTask {
 
     fn position(&self) -> [f64; 2] {
         self.pose().position()
+    }
+
+    fn localisation_error(&self) -> Option<f64> {
+        self.nav.localisation_error()
     }
 }

@@ -18,7 +18,8 @@
 //!   ([`task`]); [`cells::gridworld_of_scene`]: core's grid world over a scene's cells.
 //! - [`VecTask`]: many tasks stepped as one batch across cores, with Gymnasium's autoreset.
 //! - [`odometry`] and [`localisation`]: noisy dead reckoning ([`OdometryNoise`],
-//!   [`DeadReckoning`]) and Monte Carlo localisation ([`Mcl`]) in a known map.
+//!   [`DeadReckoning`]) and Monte Carlo localisation ([`Mcl`]) in a known map; the tasks'
+//!   [`PoseSource`] says which pose their learner sees ([`pose_source`]).
 //! - [`render_rgb`]: pictures of a scene, the robot, its cones and a trajectory (RGB8, PNG).
 //!
 //! Coordinates are metres in the scene frame (origin at the area's bottom-left corner, x
@@ -53,6 +54,7 @@ mod nav;
 pub mod odometry;
 pub mod passability;
 pub mod pose;
+pub mod pose_source;
 pub mod render;
 pub mod reward;
 pub mod robot;
@@ -74,6 +76,7 @@ pub use localisation::{Mcl, MclConfig};
 pub use nav::{front_groups, heading_sector};
 pub use odometry::{DeadReckoning, OdometryNoise};
 pub use pose::Pose;
+pub use pose_source::PoseSource;
 pub use render::{Image, Overlay, RenderOptions, render_rgb};
 pub use reward::{RewardConfig, RewardKind};
 pub use robot::WheelSpeeds;

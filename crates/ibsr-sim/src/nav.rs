@@ -4,6 +4,7 @@ use ibsr_core::{Rng, Transition};
 
 use crate::error::Result;
 use crate::pose::Pose;
+use crate::pose_source::{LocalisationConfig, Localiser};
 use crate::reward::RewardConfig;
 use crate::robot::{N_SONARS, SONAR_RANGE, WheelSpeeds};
 use crate::scene::Scene;
@@ -11,7 +12,7 @@ use crate::sonar::SonarNoise;
 use crate::world::{PhysicsConfig, World};
 
 /// The accessors every task driving the robot has (`scene`, `pose`, `sonar`, `trajectory`,
-/// `goal_radius`, `time`, `render`, `world`), written once for the tasks' `impl` blocks; the
+/// `estimated_pose`, `localisation_errors`, `goal_radius`, `time`, `render`, `world`), written once for the tasks' `impl` blocks; the
 /// task keeps its [`Navigation`] in a field `nav`.
 macro_rules! robot_accessors {
     () => {
@@ -33,6 +34,18 @@ macro_rules! robot_accessors {
         /// The positions at the start and at the end of every step since the last reset.
         pub fn trajectory(&self) -> &[[f64; 2]] {
             self.nav.trajectory()
+        }
+
+        /// The pose the learner sees: the configured `pose_source`'s estimate (the true pose
+        /// for `truth`).
+        pub fn estimated_pose(&self) -> crate::pose::Pose {
+            self.nav.estimate()
+        }
+
+        /// The localisation error (m, estimated to true position) of every step since the
+        /// last reset; empty for the `truth` pose source.
+        pub fn localisation_errors(&self) -> &[f64] {
+            self.nav.localisation_errors()
         }
 
         /// The goal radius in use (m).
@@ -90,6 +103,7 @@ pub(crate) struct Navigation {
     reward: RewardConfig,
     noise: SonarNoise,
     goal_radius: f64,
+    localiser: Option<Localiser>,
     rng: Rng,
     sonar: [f64; N_SONARS],
     trajectory: Vec<[f64; 2]>,
@@ -102,10 +116,12 @@ impl Navigation {
         reward: RewardConfig,
         noise: SonarNoise,
         goal_radius: Option<f64>,
+        localisation: &LocalisationConfig,
     ) -> Result<Self> {
         physics.validate()?;
         reward.validate()?;
         noise.validate()?;
+        let localiser = Localiser::new(&scene, localisation)?;
         let goal_radius = match goal_radius {
             Some(r) => crate::error::check_positive("goal_radius", r)?,
             None => scene.goal().radius,
@@ -118,6 +134,7 @@ impl Navigation {
             reward,
             noise,
             goal_radius,
+            localiser,
             rng: Rng::new(0),
             sonar: [SONAR_RANGE; N_SONARS],
             trajectory: Vec::new(),
@@ -127,13 +144,17 @@ impl Navigation {
     }
 
     /// Rebuilds the world from the scene (so that a reused task replays bit-identically) and
-    /// reseeds the noise.
+    /// reseeds the noise and the localiser.
     pub fn reset(&mut self, seed: u64) -> Result<()> {
         self.world = World::new(&self.scene, &self.physics)?;
         self.rng = Rng::new(seed);
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());
         self.sense();
+        let start = self.world.pose();
+        if let Some(localiser) = &mut self.localiser {
+            localiser.reset(seed, start);
+        }
         Ok(())
     }
 
@@ -164,14 +185,27 @@ impl Navigation {
         touched
     }
 
-    /// Ends a step: senses, pays the reward, records the position.
-    pub fn finish_step(&mut self, previous_distance: f64, collision: bool) -> StepOutcome {
+    /// Ends a step: senses, updates the pose estimate, pays the reward (the goal test on the
+    /// true pose, the shaped reward's progress from `previous_estimated_distance`, the
+    /// estimated distance to the goal before the step, to the estimated distance after it),
+    /// records the position.
+    pub fn finish_step(
+        &mut self,
+        previous_estimated_distance: f64,
+        collision: bool,
+    ) -> StepOutcome {
         self.sense();
-        let distance = self.goal_distance();
-        let at_goal = distance <= self.goal_radius;
-        let reward = self
-            .reward
-            .reward(at_goal, &self.sonar, previous_distance, distance);
+        let truth = self.world.pose();
+        if let Some(localiser) = &mut self.localiser {
+            localiser.advance(truth, &self.sonar);
+        }
+        let at_goal = self.goal_distance() <= self.goal_radius;
+        let reward = self.reward.reward(
+            at_goal,
+            &self.sonar,
+            previous_estimated_distance,
+            self.estimated_goal_distance(),
+        );
         self.trajectory.push(self.world.pose().position());
         StepOutcome {
             reward,
@@ -183,6 +217,44 @@ impl Navigation {
     pub fn goal_distance(&self) -> f64 {
         let p = self.world.pose();
         (p.x - self.scene.goal().x).hypot(p.y - self.scene.goal().y)
+    }
+
+    /// The distance from the estimated position to the goal (the true one for `truth`).
+    pub fn estimated_goal_distance(&self) -> f64 {
+        self.distance_to_goal(self.estimate().position())
+    }
+
+    /// The pose the learner sees: the localiser's estimate, or the truth without one.
+    pub fn estimate(&self) -> Pose {
+        match &self.localiser {
+            Some(l) => l.estimate(),
+            None => self.world.pose(),
+        }
+    }
+
+    /// The point of the world the robot means when it aims at `p` in its estimated frame:
+    /// `p` moved by the rigid motion that takes the estimated pose onto the true one (the
+    /// point itself for `truth`). A controller that drives to it drives where the robot
+    /// believes `p` is.
+    pub fn estimated_to_world(&self, p: [f64; 2]) -> [f64; 2] {
+        let Some(localiser) = &self.localiser else {
+            return p;
+        };
+        let (est, truth) = (localiser.estimate(), self.world.pose());
+        let (s, c) = (truth.theta - est.theta).sin_cos();
+        let (dx, dy) = (p[0] - est.x, p[1] - est.y);
+        [truth.x + c * dx - s * dy, truth.y + s * dx + c * dy]
+    }
+
+    /// The localisation error of the last step (m), `None` for the `truth` pose source.
+    pub fn localisation_error(&self) -> Option<f64> {
+        let localiser = self.localiser.as_ref()?;
+        Some(localiser.errors().last().copied().unwrap_or(0.0))
+    }
+
+    /// The localisation errors of the steps since the last reset (empty for `truth`).
+    pub fn localisation_errors(&self) -> &[f64] {
+        self.localiser.as_ref().map_or(&[], |l| l.errors())
     }
 
     pub fn distance_to_goal(&self, p: [f64; 2]) -> f64 {

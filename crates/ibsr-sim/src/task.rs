@@ -143,6 +143,25 @@ impl AnyTask {
         }
     }
 
+    /// The pose the learner sees (the `pose_source`'s estimate) for the physical tasks.
+    pub fn estimated_pose(&self) -> Option<Pose> {
+        match self {
+            AnyTask::Grid(t) => Some(t.estimated_pose()),
+            AnyTask::Wheels(t) => Some(t.estimated_pose()),
+            AnyTask::GridWorld { .. } => None,
+        }
+    }
+
+    /// The localisation error (m) of every step since the last reset; empty for the `truth`
+    /// pose source and the grid world.
+    pub fn localisation_errors(&self) -> &[f64] {
+        match self {
+            AnyTask::Grid(t) => t.localisation_errors(),
+            AnyTask::Wheels(t) => t.localisation_errors(),
+            AnyTask::GridWorld { .. } => &[],
+        }
+    }
+
     /// The 16 sonar readings (m) for the physical tasks.
     pub fn sonar(&self) -> Option<[f64; N_SONARS]> {
         match self {
@@ -197,6 +216,10 @@ impl Env for AnyTask {
 
     fn position(&self) -> [f64; 2] {
         each_task!(self, t => t.position())
+    }
+
+    fn localisation_error(&self) -> Option<f64> {
+        each_task!(self, t => t.localisation_error())
     }
 }
 

@@ -5,7 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::TaskConfig;
 use crate::error::{Result, SimError, check_positive, check_substeps};
+use crate::localisation::MclConfig;
 use crate::nav::{Navigation, front_groups, heading_sector};
+use crate::odometry::OdometryNoise;
+use crate::pose_source::{LocalisationConfig, PoseSource};
 use crate::reward::RewardConfig;
 use crate::robot::{WheelSpeeds, integrate};
 use crate::scene::Scene;
@@ -50,6 +53,13 @@ pub struct WheelsTaskConfig {
     pub sonar_bounds: Vec<f64>,
     /// Sonar noise (off by default).
     pub noise: SonarNoise,
+    /// Which pose the learner sees (default the truth; docs/design.md §6.2).
+    pub pose_source: PoseSource,
+    /// The wheel odometry's noise (the motion model's α1..α4; off by default), used by the
+    /// `odometry` and `mcl` pose sources.
+    pub odometry: OdometryNoise,
+    /// The filter of the `mcl` pose source.
+    pub mcl: MclConfig,
 }
 
 impl Default for WheelsTaskConfig {
@@ -64,6 +74,9 @@ impl Default for WheelsTaskConfig {
             heading_sectors: 8,
             sonar_bounds: vec![0.2],
             noise: SonarNoise::default(),
+            pose_source: PoseSource::default(),
+            odometry: OdometryNoise::default(),
+            mcl: MclConfig::default(),
         }
     }
 }
@@ -101,7 +114,16 @@ impl WheelsTaskConfig {
             }
         }
         Discretiser::new(self.sonar_bounds.clone()).map_err(SimError::from)?;
-        Ok(())
+        self.localisation().validate()
+    }
+
+    /// The pose source with its odometry and filter parameters.
+    pub(crate) fn localisation(&self) -> LocalisationConfig {
+        LocalisationConfig {
+            source: self.pose_source,
+            odometry: self.odometry,
+            mcl: self.mcl,
+        }
     }
 }
 
@@ -150,6 +172,7 @@ impl WheelsTask {
             config.reward,
             config.noise,
             config.goal_radius,
+            &config.localisation(),
         )?;
         Ok(WheelsTask {
             nav,
@@ -171,9 +194,10 @@ impl WheelsTask {
         &self.config
     }
 
-    /// The discretised inputs `(x, y, heading, left, front, right)` of the current state.
+    /// The discretised inputs `(x, y, heading, left, front, right)` of the current state
+    /// (the pose ones from the estimated pose).
     pub fn features(&self) -> [usize; 6] {
-        let p = self.pose();
+        let p = self.estimated_pose();
         let scene = self.nav.scene();
         let slice = |v: f64, extent: f64, n: usize| {
             let k = (v / extent * n as f64).floor();
@@ -220,7 +244,7 @@ impl Env for WheelsTask {
             action,
             n_actions: WHEELS_ACTIONS.len(),
         })?;
-        let before = self.nav.goal_distance();
+        let before = self.nav.estimated_goal_distance();
         let n = (self.config.step_duration / self.nav.physics().dt)
             .round()
             .max(1.0) as usize;
@@ -230,7 +254,7 @@ impl Env for WheelsTask {
     }
 
     fn heuristic(&self, out: &mut [f64]) {
-        let p = self.pose();
+        let p = self.estimated_pose();
         for (h, a) in out.iter_mut().zip(0..WHEELS_ACTIONS.len()) {
             let wheels = Self::action_wheels(a).unwrap_or_default();
             let next = integrate(p, wheels, self.config.step_duration);
@@ -240,5 +264,9 @@ impl Env for WheelsTask {
 
     fn position(&self) -> [f64; 2] {
         self.pose().position()
+    }
+
+    fn localisation_error(&self) -> Option<f64> {
+        self.nav.localisation_error()
     }
 }

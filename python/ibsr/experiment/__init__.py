@@ -22,6 +22,10 @@ Metric definitions (per run first, then mean and 95 % percentile-bootstrap CI ov
 ``collisions``, ``path_length``, ``traps``
     Per-episode means of the run's collision steps, distance driven (m) and detected
     "stay/argmax trap" events (when the run records carry them).
+``localisation_error``
+    For a task whose ``pose_source`` is not ``truth``: the per-episode mean, over the
+    simulated steps, of the distance (m) from the estimated to the true position (absent
+    for the truth, docs/design.md §6.2).
 ``cpu_time_per_step_s``
     CPU time measured in Rust around the learner and the simulator, divided by the number
     of steps actually simulated (``learner``, ``simulator``, ``total``).

@@ -163,7 +163,8 @@ def write_reproduce_report(
         for row in episodes_rows(c.arrays, {"scene": c.scene, "learner": c.learner})
     ]
     traps = all(c.arrays.traps is not None for c in conditions)
-    columns = episode_columns(["scene", "learner"], traps=traps)
+    localisation = any(c.arrays.localisation_error is not None for c in conditions)
+    columns = episode_columns(["scene", "learner"], traps=traps, localisation_error=localisation)
     files.append(write_csv(out / "episodes.csv", episode_rows, columns))
     files += write_parquet(out / "curves.parquet", curve_rows(conditions, bands), CURVE_COLUMNS)
     files += write_parquet(out / "episodes.parquet", episode_rows, columns)

@@ -48,6 +48,8 @@ def per_run_metrics(arrays: RunArrays) -> dict[str, NDArray[np.float64]]:
     }
     if arrays.traps is not None:
         out["traps"] = arrays.traps.mean(axis=1)
+    if arrays.localisation_error is not None:
+        out["localisation_error"] = arrays.localisation_error.mean(axis=1)
     return out
 
 
@@ -85,6 +87,8 @@ def summarize_condition(
     if "traps" in runs:
         out["traps"] = summ(runs["traps"], 10)
         out["trap_events_total"] = int(np.asarray(arrays.traps).sum())
+    if "localisation_error" in runs:
+        out["localisation_error"] = summ(runs["localisation_error"], 11)
     # Episode by episode: how a learner improves, or gets worse (docs/design.md §6.1).
     final = arrays.average_reward[:, :, -1]
     per_episode: dict[str, list[dict[str, Any]]] = {

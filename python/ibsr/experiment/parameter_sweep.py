@@ -163,7 +163,12 @@ def write_sweep_report(
         flat.append(f)
     files = [write_csv(out / "sweep.csv", flat, flat_fields)]
     traps = bool(episode_rows) and "traps" in episode_rows[0]
-    ep_fields = episode_columns(["scene", "learner", *param_names], traps=traps)
+    # Present when any condition estimated its pose (a sweep over pose_source mixes them);
+    # the truth's rows leave it empty.
+    localisation = any("localisation_error" in row for row in episode_rows)
+    ep_fields = episode_columns(
+        ["scene", "learner", *param_names], traps=traps, localisation_error=localisation
+    )
     files.append(write_csv(out / "sweep_episodes.csv", episode_rows, ep_fields))
     files += write_parquet(out / "sweep.parquet", flat, flat_fields)
     files += write_parquet(out / "sweep_episodes.parquet", episode_rows, ep_fields)

@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 
 __all__ = ["EPISODE_COLUMNS", "RunArrays", "episode_columns", "episodes_rows", "stack_runs"]
 
-#: The columns of :func:`episodes_rows` after its labels (``traps`` follows, when recorded).
+#: The columns of :func:`episodes_rows` after its labels (``traps`` and
+#: ``localisation_error`` follow, when recorded).
 EPISODE_COLUMNS = (
     "run",
     "seed",
@@ -46,6 +47,8 @@ class RunArrays:
     cpu_total_s: NDArray[np.float64]  # (runs,)
     steps: NDArray[np.float64]  # (runs,) steps simulated per run
     seeds: tuple[int, ...] = ()  # the seed each run was trained with, when recorded
+    # (runs, episodes) mean localisation error per step (m), when the task estimates its pose
+    localisation_error: NDArray[np.float64] | None = None
 
     @property
     def n_runs(self) -> int:
@@ -89,6 +92,9 @@ def stack_runs(records: Sequence[Mapping[str, Any]]) -> RunArrays:
     first = take("first_goal_step", np.float64)
     first[first < 0] = np.nan
     traps = take("traps", np.float64) if all("traps" in r for r in records) else None
+    localisation = None
+    if all("localisation_error" in r for r in records):
+        localisation = take("localisation_error", np.float64)
     trajectory = None
     if all(r.get("trajectory") is not None for r in records):
         trajectory = take("trajectory", np.float64)
@@ -106,23 +112,30 @@ def stack_runs(records: Sequence[Mapping[str, Any]]) -> RunArrays:
         cpu_total_s=take("cpu_total_s", np.float64),
         steps=take("steps", np.float64),
         seeds=tuple(int(r["seed"]) for r in records) if all("seed" in r for r in records) else (),
+        localisation_error=localisation,
     )
 
 
-def episode_columns(labels: Sequence[str], *, traps: bool) -> list[str]:
+def episode_columns(
+    labels: Sequence[str], *, traps: bool, localisation_error: bool = False
+) -> list[str]:
     """The CSV columns of :func:`episodes_rows` with these label columns in front.
 
     >>> episode_columns(["scene"], traps=True)[:4], episode_columns([], traps=True)[-1]
     (['scene', 'run', 'seed', 'episode'], 'traps')
+    >>> episode_columns([], traps=False, localisation_error=True)[-1]
+    'localisation_error'
     """
-    return [*labels, *EPISODE_COLUMNS, *(("traps",) if traps else ())]
+    optional = [("traps", traps), ("localisation_error", localisation_error)]
+    return [*labels, *EPISODE_COLUMNS, *(name for name, present in optional if present)]
 
 
 def episodes_rows(arrays: RunArrays, labels: Mapping[str, Any]) -> Iterable[dict[str, Any]]:
     """Tidy rows, one per run x episode, each starting with ``labels`` (scene, learner...).
 
-    The columns are :func:`episode_columns` (``traps`` when the runs recorded them); a run
-    that never reached the goal in an episode has ``first_goal_step`` -1.
+    The columns are :func:`episode_columns` (``traps`` and ``localisation_error`` when the
+    runs recorded them); a run that never reached the goal in an episode has
+    ``first_goal_step`` -1.
     """
     final = arrays.average_reward[:, :, -1]
     for r in range(arrays.n_runs):
@@ -141,4 +154,6 @@ def episodes_rows(arrays: RunArrays, labels: Mapping[str, Any]) -> Iterable[dict
             )
             if arrays.traps is not None:
                 row["traps"] = int(arrays.traps[r, e])
+            if arrays.localisation_error is not None:
+                row["localisation_error"] = float(arrays.localisation_error[r, e])
             yield row

@@ -21,7 +21,8 @@ Tables (docs/design.md §7.1):
     One row per finished run: ``condition``, ``run``, ``seed`` (decimal text: a u64),
     ``steps``, ``cpu_learner_s``, ``cpu_env_s``, ``cpu_total_s`` (float64), ``episodes``
     (JSON of the per-episode lists ``reached_goal``, ``first_goal_step``, ``collisions``,
-    ``path_length``, ``traps``: Python's float repr, which round-trips float64 exactly),
+    ``path_length``, ``traps``, ``localisation_error``: Python's float repr, which
+    round-trips float64 exactly),
     ``rewards`` (the run's per-step rewards, float64 little-endian, zlib), ``trajectory``
     (the last episode's positions, float64, zlib; NULL when not recorded) and, as provenance
     that is not part of the results, ``wall_s`` (the run's share of its chunk's wall time),
@@ -73,8 +74,16 @@ __all__ = [
 #: The store's file name inside an experiment's output directory.
 STORE_FILE = "runs.sqlite"
 _SCHEMA = 1
-# The per-episode fields of a run record kept as JSON (traps only when recorded).
-_EPISODE_FIELDS = ("reached_goal", "first_goal_step", "collisions", "path_length", "traps")
+# The per-episode fields of a run record kept as JSON (traps and the localisation error only
+# when recorded).
+_EPISODE_FIELDS = (
+    "reached_goal",
+    "first_goal_step",
+    "collisions",
+    "path_length",
+    "traps",
+    "localisation_error",
+)
 
 _TABLES = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
