@@ -246,6 +246,19 @@ class Scene:
     @staticmethod
     def resolve(name_or_path: str) -> Scene: ...
     @staticmethod
+    def generate(
+        kind: Literal["scatter", "maze", "office"] | str,
+        width: float,
+        height: float,
+        density: float,
+        seed: int = 0,
+        *,
+        cell_size: float = 0.5,
+        reserve_route: bool = True,
+    ) -> Scene: ...
+    @staticmethod
+    def generated_kinds() -> list[str]: ...
+    @staticmethod
     def from_ros_map(
         yaml_path: str | os.PathLike[str],
         *,

@@ -1,5 +1,5 @@
-"""The ``ibsr`` command line: ``ibsr reproduce``, ``ibsr sweep``, ``ibsr report``, ``ibsr scenes``,
-``ibsr info``.
+"""The ``ibsr`` command line: ``ibsr reproduce``, ``ibsr sweep``, ``ibsr report``, ``ibsr scenes``
+(and ``ibsr scenes generate KIND``), ``ibsr info``.
 
 This module only parses arguments and calls :mod:`ibsr.experiment`. Each subcommand's
 options are generated from one dataclass of documented fields (the style of cleanrl's
@@ -21,7 +21,7 @@ from typing import Any
 import ibsr
 from ibsr import experiment
 
-__all__ = ["ScenesArgs", "build_parser", "main"]
+__all__ = ["GenerateSceneArgs", "ScenesArgs", "build_parser", "main"]
 
 # Options given once per value (``--param a=1,2 --param b=3``); the other sequences take
 # their values after one flag (``--scenes a b``).
@@ -37,6 +37,27 @@ class ScenesArgs:
     )
     draw: str | None = field(
         default=None, metadata={"help": "draw every builtin scene into this directory as PNG"}
+    )
+
+
+@dataclass(frozen=True)
+class GenerateSceneArgs:
+    """Generate a scene of KIND (scatter, maze or office) and write it as a TOML scene file:
+    the same arguments give the same scene, and every generated scene has a route for the
+    robot from start to goal (ibsr.Scene.generate)."""
+
+    out: str | None = field(default=None, metadata={"help": "the TOML file to write (required)"})
+    width: float = field(default=6.0, metadata={"help": "area width, m"})
+    height: float = field(default=6.0, metadata={"help": "area height, m"})
+    density: float = field(
+        default=0.1,
+        metadata={"help": "in [0, 1]: sticks per m² / share of maze walls kept / smaller rooms"},
+    )
+    seed: int = field(default=0, metadata={"help": "the generator's seed"})
+    cell_size: float = field(default=0.5, metadata={"help": "the grid task's cell side, m"})
+    anywhere: bool = field(
+        default=False,
+        metadata={"help": "scatter only: let sticks fall anywhere (no reserved free route)"},
     )
 
 
@@ -101,6 +122,16 @@ def build_parser() -> argparse.ArgumentParser:
         )
         _add_dataclass_arguments(p, cls)
         p.set_defaults(_cls=cls)
+        if name == "scenes":
+            scenes_sub = p.add_subparsers(dest="scenes_command", metavar="ACTION")
+            g = scenes_sub.add_parser(
+                "generate",
+                help="generate a scatter, maze or office scene into a TOML file",
+                description=(GenerateSceneArgs.__doc__ or "").replace("\n    ", " "),
+            )
+            g.add_argument("kind", metavar="KIND", choices=ibsr.Scene.generated_kinds())
+            _add_dataclass_arguments(g, GenerateSceneArgs)
+            g.set_defaults(_cls=GenerateSceneArgs)
     p = sub.add_parser(
         "report",
         help="rebuild an experiment's files from its run store (runs nothing)",
@@ -133,6 +164,22 @@ def _scenes(args: ScenesArgs) -> None:
             print(line)
 
 
+def _generate_scene(kind: str, args: GenerateSceneArgs) -> None:
+    if not args.out:
+        raise ValueError("--out FILE.toml is required")
+    scene = ibsr.Scene.generate(
+        kind,
+        args.width,
+        args.height,
+        args.density,
+        args.seed,
+        cell_size=args.cell_size,
+        reserve_route=not args.anywhere,
+    )
+    scene.save(args.out)
+    print(f"{args.out}: {scene.name}, {len(scene.obstacles)} obstacles")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ibsr`` console script; returns the process exit code."""
     parser = build_parser()
@@ -157,6 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             experiment.reproduce(args, progress=sys.stderr)
         elif ns.command == "sweep":
             experiment.sweep(args, progress=sys.stderr)
+        elif ns.command == "scenes" and getattr(ns, "scenes_command", None) == "generate":
+            _generate_scene(ns.kind, args)
         elif ns.command == "scenes":
             _scenes(args)
     except (ibsr.IbsrError, experiment.StudyError, ValueError, OSError) as e:

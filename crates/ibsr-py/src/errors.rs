@@ -196,7 +196,8 @@ pub fn kind_of_sim(e: &ibsr_sim::SimError) -> Kind {
         | E::Syntax { .. }
         | E::InvalidField { .. }
         | E::UnknownScene { .. }
-        | E::Map { .. } => Kind::Scene,
+        | E::Map { .. }
+        | E::NoPassableScene { .. } => Kind::Scene,
         E::InvalidParameter { .. } => Kind::InvalidParameter,
         E::Config { .. } => Kind::Config,
         E::Core(core) => kind_of_core(core),

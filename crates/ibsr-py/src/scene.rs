@@ -95,6 +95,44 @@ impl PyScene {
         Ok(Self::from(Scene::resolve(name_or_path).py()?))
     }
 
+    /// A generated scene (docs/design.md §5): ``kind`` ``"scatter"`` (tilted sticks of the
+    /// paper's sizes around a free route), ``"maze"`` (a perfect maze with extra openings) or
+    /// ``"office"`` (rooms along corridors) over ``width`` x ``height`` m, ``density`` in
+    /// [0, 1] (sticks per m² / share of maze walls kept / smaller rooms), the same scene for
+    /// the same arguments. Every generated scene has a route for the robot's disk from start
+    /// to goal; raises InvalidParameterError naming a bad argument and SceneError when no
+    /// passable layout was found (lower the density).
+    #[staticmethod]
+    #[pyo3(signature = (kind, width, height, density, seed = 0, *, cell_size = 0.5, reserve_route = true))]
+    fn generate(
+        kind: &str,
+        width: f64,
+        height: f64,
+        density: f64,
+        seed: u64,
+        cell_size: f64,
+        reserve_route: bool,
+    ) -> PyResult<Self> {
+        let options = ibsr_sim::GenerateOptions {
+            kind: kind.parse::<ibsr_sim::SceneKind>().py()?,
+            width,
+            height,
+            density,
+            seed,
+            cell_size,
+            reserve_route,
+        };
+        Ok(Self::from(ibsr_sim::generate(&options).py()?))
+    }
+
+    /// The kinds ``Scene.generate`` knows.
+    #[staticmethod]
+    fn generated_kinds() -> Vec<&'static str> {
+        ibsr_sim::SceneKind::ALL
+            .map(ibsr_sim::SceneKind::name)
+            .to_vec()
+    }
+
     /// The scene as TOML text (loads back to an equal scene).
     fn to_toml(&self) -> String {
         self.inner.to_toml()
