@@ -158,9 +158,18 @@ impl Navigation {
         Ok(())
     }
 
-    /// Refreshes the sonar readings (noise applied).
+    /// Refreshes the sonar readings (noise applied: specular misses first, then dropouts and
+    /// range noise).
     fn sense(&mut self) {
-        self.world.sonar(&mut self.sonar);
+        if self.noise.specular > 0.0 {
+            let mut incidences = [0.0; N_SONARS];
+            self.world
+                .sonar_with_incidence(&mut self.sonar, &mut incidences);
+            self.noise
+                .apply_specular(&mut self.sonar, &incidences, SONAR_RANGE, &mut self.rng);
+        } else {
+            self.world.sonar(&mut self.sonar);
+        }
         self.noise
             .apply(&mut self.sonar, SONAR_RANGE, &mut self.rng);
     }

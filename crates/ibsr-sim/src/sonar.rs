@@ -67,7 +67,21 @@ pub fn cone_reading(
     range: f64,
     targets: &[SonarTarget],
 ) -> f64 {
-    cone_reading_among(apex, axis, half_aperture, range, targets.iter())
+    cone_reading_among(apex, axis, half_aperture, range, targets.iter(), false).0
+}
+
+/// The reading of a cone as [`cone_reading`], and the echo's angle of incidence (rad, in
+/// `[0, π/2]`): 0 when the nearest point inside the cone is the obstacle's nearest point to
+/// the apex (the echo returns along the surface normal, or from a corner), otherwise the
+/// angle between the cone's edge ray and the normal of the face it hits; 0 without an echo.
+pub fn cone_reading_with_incidence(
+    apex: [f64; 2],
+    axis: f64,
+    half_aperture: f64,
+    range: f64,
+    targets: &[SonarTarget],
+) -> (f64, f64) {
+    cone_reading_among(apex, axis, half_aperture, range, targets.iter(), true)
 }
 
 fn cone_reading_among<'a>(
@@ -76,7 +90,8 @@ fn cone_reading_among<'a>(
     half_aperture: f64,
     range: f64,
     targets: impl Iterator<Item = &'a SonarTarget>,
-) -> f64 {
+    with_incidence: bool,
+) -> (f64, f64) {
     let p = Vector::new(apex[0] as f32, apex[1] as f32);
     let (s, c) = axis.sin_cos();
     let dir = Vector::new(c as f32, s as f32);
@@ -88,13 +103,14 @@ fn cone_reading_among<'a>(
         Ray::new(p, Vector::new(cw as f32, sw as f32)),
     ];
     let mut best = range as f32;
+    let mut incidence = 0.0f32;
     for t in targets {
         if aabb_distance(&t.aabb, p) >= best {
             continue; // nothing of this obstacle can beat the current reading
         }
         let proj = t.shape.project_point(&t.pose, p, true);
         if proj.is_inside {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let u = proj.point - p;
         let d = u.length();
@@ -103,15 +119,25 @@ fn cone_reading_among<'a>(
         }
         if u.dot(dir) >= cos_half * d {
             best = d;
+            incidence = 0.0;
             continue; // the closest point lies in the cone: nothing in the cone is nearer
         }
         for ray in &edges {
-            if let Some(toi) = t.shape.cast_ray(&t.pose, ray, best, true) {
+            if with_incidence {
+                // The normal only when asked for: the plain cast is what the readings have
+                // always used, so readings stay bit-identical.
+                if let Some(hit) = t.shape.cast_ray_and_get_normal(&t.pose, ray, best, true)
+                    && hit.time_of_impact < best
+                {
+                    best = hit.time_of_impact;
+                    incidence = (-hit.normal.dot(ray.dir)).clamp(-1.0, 1.0).abs().acos();
+                }
+            } else if let Some(toi) = t.shape.cast_ray(&t.pose, ray, best, true) {
                 best = best.min(toi);
             }
         }
     }
-    f64::from(best).min(range)
+    (f64::from(best).min(range), f64::from(incidence))
 }
 
 /// Scenes with more colliders than this get a per-ring pre-selection of the nearby ones.
@@ -123,21 +149,28 @@ const PRESELECT_ABOVE: usize = 32;
 /// plus the largest sonar offset from the rotation centre) are selected once per ring, so
 /// each cone only examines those.
 pub fn ring_readings(pose: Pose, targets: &[SonarTarget], out: &mut [f64; N_SONARS]) {
-    let cone = |m: &crate::robot::SonarMount, near: &mut dyn Iterator<Item = &SonarTarget>| {
-        let apex = pose.transform_point([m.x, m.y]);
-        cone_reading_among(
-            apex,
-            pose.theta + m.angle,
-            SONAR_APERTURE / 2.0,
-            SONAR_RANGE,
-            near,
-        )
-    };
+    ring(pose, targets, out, None);
+}
+
+/// [`ring_readings`], and each echo's angle of incidence (rad, as
+/// [`cone_reading_with_incidence`]) into `incidences`.
+pub fn ring_readings_with_incidence(
+    pose: Pose,
+    targets: &[SonarTarget],
+    out: &mut [f64; N_SONARS],
+    incidences: &mut [f64; N_SONARS],
+) {
+    ring(pose, targets, out, Some(incidences));
+}
+
+fn ring(
+    pose: Pose,
+    targets: &[SonarTarget],
+    out: &mut [f64; N_SONARS],
+    incidences: Option<&mut [f64; N_SONARS]>,
+) {
     if targets.len() <= PRESELECT_ABOVE {
-        for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
-            *reading = cone(m, &mut targets.iter());
-        }
-        return;
+        return ring_among(pose, targets.iter(), out, incidences);
     }
     let offset = SONAR_MOUNTS
         .iter()
@@ -149,8 +182,31 @@ pub fn ring_readings(pose: Pose, targets: &[SonarTarget], out: &mut [f64; N_SONA
         .iter()
         .filter(|t| aabb_distance(&t.aabb, centre) <= reach)
         .collect();
-    for (reading, m) in out.iter_mut().zip(SONAR_MOUNTS.iter()) {
-        *reading = cone(m, &mut near.iter().copied());
+    ring_among(pose, near.iter().copied(), out, incidences);
+}
+
+/// Every cone of the ring over the targets `near`.
+fn ring_among<'a>(
+    pose: Pose,
+    near: impl Iterator<Item = &'a SonarTarget> + Clone,
+    out: &mut [f64; N_SONARS],
+    mut incidences: Option<&mut [f64; N_SONARS]>,
+) {
+    let with_incidence = incidences.is_some();
+    for (k, m) in SONAR_MOUNTS.iter().enumerate() {
+        let apex = pose.transform_point([m.x, m.y]);
+        let (reading, incidence) = cone_reading_among(
+            apex,
+            pose.theta + m.angle,
+            SONAR_APERTURE / 2.0,
+            SONAR_RANGE,
+            near.clone(),
+            with_incidence,
+        );
+        out[k] = reading;
+        if let Some(angles) = incidences.as_deref_mut() {
+            angles[k] = incidence;
+        }
     }
 }
 
@@ -168,6 +224,11 @@ pub struct SonarNoise {
     pub range_std: f64,
     /// Probability that a reading drops out (reads the range); 0 = never.
     pub dropout: f64,
+    /// Specular misses: a reading whose echo meets the surface at incidence φ reads the
+    /// range with probability `specular · sin²φ` (0 = never, the default; at most 1 at
+    /// grazing incidence; docs/design.md §4). A smooth wall seen at a slant reflects the
+    /// pulse away from the sensor; seen head on, it always echoes.
+    pub specular: f64,
 }
 
 impl SonarNoise {
@@ -181,12 +242,54 @@ impl SonarNoise {
                 "must be a probability in [0, 1]",
             ));
         }
+        if !(self.specular.is_finite() && (0.0..=1.0).contains(&self.specular)) {
+            return Err(SimError::invalid(
+                "noise.specular",
+                self.specular,
+                "must be a probability in [0, 1]",
+            ));
+        }
         Ok(())
     }
 
     /// Whether the noise does anything.
     pub fn is_active(&self) -> bool {
-        self.range_std > 0.0 || self.dropout > 0.0
+        self.range_std > 0.0 || self.dropout > 0.0 || self.specular > 0.0
+    }
+
+    /// The probability that an echo at incidence `phi` (rad) is a specular miss.
+    pub fn specular_miss_probability(&self, phi: f64) -> f64 {
+        self.specular * phi.sin().powi(2)
+    }
+
+    /// Specular misses (see [`SonarNoise::specular`]): each reading below the range whose
+    /// echo had incidence `incidences[k]` becomes the range with its miss probability. Draws
+    /// one uniform per reading below the range, nothing when `specular` is 0.
+    ///
+    /// ```
+    /// use ibsr_core::Rng;
+    /// use ibsr_sim::SonarNoise;
+    /// let noise = SonarNoise { specular: 1.0, ..SonarNoise::default() };
+    /// let mut readings = [0.5, 0.5];
+    /// // Head on: always an echo; at grazing incidence: always a miss.
+    /// noise.apply_specular(&mut readings, &[0.0, std::f64::consts::FRAC_PI_2], 1.0, &mut Rng::new(1));
+    /// assert_eq!(readings, [0.5, 1.0]);
+    /// ```
+    pub fn apply_specular(
+        &self,
+        readings: &mut [f64],
+        incidences: &[f64],
+        range: f64,
+        rng: &mut Rng,
+    ) {
+        if self.specular <= 0.0 {
+            return;
+        }
+        for (r, &phi) in readings.iter_mut().zip(incidences) {
+            if *r < range && rng.uniform() < self.specular_miss_probability(phi) {
+                *r = range;
+            }
+        }
     }
 
     /// Applies the noise to every reading, drawing from `rng`; results stay in `[0, range]`.

@@ -281,6 +281,16 @@ impl World {
         sonar::ring_readings(self.pose(), &self.targets, out);
     }
 
+    /// All 16 sonar readings (m), noise-free, and each echo's angle of incidence (rad; see
+    /// [`sonar::cone_reading_with_incidence`]).
+    pub fn sonar_with_incidence(
+        &self,
+        out: &mut [f64; N_SONARS],
+        incidences: &mut [f64; N_SONARS],
+    ) {
+        sonar::ring_readings_with_incidence(self.pose(), &self.targets, out, incidences);
+    }
+
     /// The static colliders as sonar targets.
     pub fn targets(&self) -> &[SonarTarget] {
         &self.targets

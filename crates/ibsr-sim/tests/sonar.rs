@@ -167,6 +167,7 @@ fn noise_is_seeded_bounded_and_off_by_default() {
     let noise = SonarNoise {
         range_std: 0.05,
         dropout: 0.2,
+        ..SonarNoise::default()
     };
     noise.validate().unwrap();
     let (mut a, mut b) = (clean, clean);
@@ -197,7 +198,8 @@ fn noise_is_seeded_bounded_and_off_by_default() {
     assert!(
         SonarNoise {
             range_std: -1.0,
-            dropout: 0.0
+            dropout: 0.0,
+            ..SonarNoise::default()
         }
         .validate()
         .is_err()
@@ -205,7 +207,8 @@ fn noise_is_seeded_bounded_and_off_by_default() {
     assert!(
         SonarNoise {
             range_std: 0.0,
-            dropout: 1.5
+            dropout: 1.5,
+            ..SonarNoise::default()
         }
         .validate()
         .is_err()

@@ -42,6 +42,7 @@ fn same_seed_gives_bit_identical_trajectories_in_fresh_and_reused_tasks() {
     let noisy = SonarNoise {
         range_std: 0.02,
         dropout: 0.05,
+        ..SonarNoise::default()
     };
     let grid_cfg = GridTaskConfig {
         noise: noisy,

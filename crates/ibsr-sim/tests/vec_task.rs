@@ -75,6 +75,7 @@ fn noisy_wheels() -> WheelsTask {
         noise: SonarNoise {
             range_std: 0.3,
             dropout: 0.3,
+            ..SonarNoise::default()
         },
         ..WheelsTaskConfig::default()
     };
