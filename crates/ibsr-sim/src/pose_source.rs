@@ -68,6 +68,15 @@ pub(crate) struct LocalisationConfig {
 }
 
 impl LocalisationConfig {
+    /// The localisation part of a task configuration.
+    pub fn of(source: PoseSource, odometry: OdometryNoise, mcl: MclConfig) -> Self {
+        LocalisationConfig {
+            source,
+            odometry,
+            mcl,
+        }
+    }
+
     /// Checks the odometry noise and the filter's parameters (the errors name `odometry.…`
     /// and `mcl.…`).
     pub fn validate(&self) -> Result<()> {

@@ -119,11 +119,7 @@ impl WheelsTaskConfig {
 
     /// The pose source with its odometry and filter parameters.
     pub(crate) fn localisation(&self) -> LocalisationConfig {
-        LocalisationConfig {
-            source: self.pose_source,
-            odometry: self.odometry,
-            mcl: self.mcl,
-        }
+        LocalisationConfig::of(self.pose_source, self.odometry, self.mcl)
     }
 }
 
