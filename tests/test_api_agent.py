@@ -13,7 +13,8 @@ PRESETS = ["q-sr", "tosl-qbiassr", "tosl-ibsr"]
 
 
 def test_presets_and_their_defaults():
-    assert ibsr.Agent.presets() == PRESETS
+    # The paper's three first, then the readings and controls (tests/test_controls.py).
+    assert ibsr.Agent.presets()[:3] == PRESETS
     for name in PRESETS:
         config = ibsr.Agent.preset_config(name)
         assert config["name"] == name

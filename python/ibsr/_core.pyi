@@ -157,7 +157,22 @@ class TrueOnlineSarsa:
 def boltzmann(z: _ArrayLike, temperature: float) -> _FloatArray:
     """Boltzmann (softmax) probabilities of scores ``z`` at ``temperature`` (0: greedy)."""
 
-_AgentName: TypeAlias = Literal["q-sr", "tosl-qbiassr", "tosl-ibsr"] | str
+_AgentName: TypeAlias = (
+    Literal[
+        "q-sr",
+        "tosl-qbiassr",
+        "tosl-ibsr",
+        "tosl-ibsr-paper",
+        "tosl-ibsr-signfix",
+        "tosl-ibsr-alpha0",
+        "tosl-ibsr-alpha0-argmax",
+        "q-ibsr",
+        "tosl-sr",
+        "tosl-ibsr-noqbias",
+        "tosl-ibsr-noanneal",
+    ]
+    | str
+)
 _RunDict: TypeAlias = dict[str, Any]
 
 @final
@@ -422,11 +437,14 @@ def run_experiment(
     record_trajectory: bool = True,
     progress: Callable[[int], object] | None = None,
     first_run: int = 0,
+    latch_steps: int = 5,
 ) -> list[_RunDict]:
     """Independent seeded runs in parallel in Rust (GIL released); one dict per run.
 
     Run i uses seeds derived from (``seed``, i); ``first_run = k`` runs runs k..k + n_runs
-    of the batch, each with its own seeds (a chunk of a longer study).
+    of the batch, each with its own seeds (a chunk of a longer study). The ``"latch"`` goal
+    mode stops after more than ``latch_steps`` consecutive goal steps (5: the reference
+    framework; 0: at the first arrival).
 
     Keys of each dict: ``rewards``, ``average_reward`` (episodes, steps) float64;
     ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64 (-1: never);

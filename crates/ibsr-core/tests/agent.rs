@@ -53,7 +53,8 @@ fn presets_have_the_paper_defaults() {
     for name in AgentConfig::NAMES {
         let c = AgentConfig::by_name(name).unwrap();
         assert_eq!(c.name, name);
-        assert_eq!((c.alpha, c.gamma, c.lambda), (0.1, 0.9, 0.9));
+        let alpha = if name.contains("alpha0") { 0.0 } else { 0.1 };
+        assert_eq!((c.alpha, c.gamma, c.lambda), (alpha, 0.9, 0.9));
         assert_eq!(c.trace_mode, TraceMode::Exact);
         c.validate().unwrap();
         // JSON round trip.

@@ -24,7 +24,8 @@ use crate::scene::scene_from_py;
 /// seeds.
 ///
 /// Each run has ``episodes`` episodes of ``steps`` steps (``goal_mode`` ``"latch"``,
-/// ``"restart"`` or ``"continue"``). ``progress(finished)`` is called (holding the GIL
+/// ``"restart"`` or ``"continue"``; the latch closes after more than ``latch_steps``
+/// consecutive steps at the goal: 5 is the reference framework's, 0 the first arrival). ``progress(finished)`` is called (holding the GIL
 /// briefly) each time a run finishes; an exception it raises is re-raised after the runs.
 ///
 /// Returns one dict per run, in run order: ``rewards`` and ``average_reward`` (episodes,
@@ -40,7 +41,7 @@ use crate::scene::scene_from_py;
 #[pyo3(signature = (
     scene, task, agent, agent_params = None, *, n_runs, seed, episodes = 6, steps = 3600,
     goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
-    progress = None, first_run = 0
+    progress = None, first_run = 0, latch_steps = 5
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment<'py>(
@@ -59,6 +60,7 @@ pub fn run_experiment<'py>(
     record_trajectory: bool,
     progress: Option<Py<PyAny>>,
     first_run: i64,
+    latch_steps: i64,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let n_runs = count("n_runs", n_runs)?;
     let first_run = count("first_run", first_run)?;
@@ -69,7 +71,14 @@ pub fn run_experiment<'py>(
         .transpose()?
         .unwrap_or(0);
     let agent_config = build_config(py, agent, agent_params)?;
-    let config = train_config(episodes, steps, goal_mode, 5, record_trajectory, true)?;
+    let config = train_config(
+        episodes,
+        steps,
+        goal_mode,
+        latch_steps,
+        record_trajectory,
+        true,
+    )?;
     let scene = scene_from_py(scene)?;
     let spec = task_spec(task, scene, task_params)?;
     spec.build().map_err(build_err)?; // check once, with the error's own Python type

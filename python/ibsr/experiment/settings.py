@@ -69,6 +69,10 @@ _RAY_ADDRESS_HELP = (
     "the Ray cluster to run on (auto: the one started with `ray start` here; default: a new "
     "local one)"
 )
+_LATCH_HELP = (
+    "the latch closes after more than this many consecutive steps at the goal "
+    "(5: the reference framework; 0: at the first arrival, as the paper's text reads)"
+)
 _CHUNK_HELP = "runs per task: each chunk is run, and stored, as one piece of work"
 _TASK_PARAM_HELP = (
     "override a field of the task configuration, NAME=VALUE, dots for nested fields "
@@ -108,10 +112,14 @@ class ReproduceArgs:
             choices=GOAL_MODES,
         ),
     )
+    latch_steps: int = field(default=5, metadata=_help(_LATCH_HELP))
     scenes: tuple[str, ...] = field(
         default=PAPER_SCENES, metadata=_help("scenes (builtin names or scene TOML files)")
     )
-    learners: tuple[str, ...] = field(default=PAPER_LEARNERS, metadata=_help("learners to compare"))
+    learners: tuple[str, ...] = field(
+        default=PAPER_LEARNERS,
+        metadata=_help("learners to compare (the presets of ibsr.Agent.presets())"),
+    )
     quick: bool = field(
         default=False,
         metadata=_help(f"a run of a few seconds: {_QUICK_HELP}"),
@@ -167,6 +175,7 @@ class SweepArgs:
     goal_mode: str = field(
         default="latch", metadata=_help("latch, restart or continue", choices=GOAL_MODES)
     )
+    latch_steps: int = field(default=5, metadata=_help(_LATCH_HELP))
     scenes: tuple[str, ...] = field(default=PAPER_SCENES, metadata=_help("scenes"))
     quick: bool = field(default=False, metadata=_help(f"a few seconds: {_QUICK_HELP}"))
     out: str | None = field(
@@ -223,6 +232,8 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
         value = getattr(args, name)
         if value is None or value < 1:
             raise ValueError(f"--{name} must be at least 1, got {value}")
+    if args.latch_steps < 0:
+        raise ValueError(f"--latch-steps must be at least 0, got {args.latch_steps}")
     if args.threads is not None and args.threads < 1:
         raise ValueError(f"--threads must be at least 1, got {args.threads}")
     if not args.scenes:

@@ -170,6 +170,7 @@ def protocol_of(
         episodes=args.episodes,
         steps=args.steps,
         goal_mode=args.goal_mode,
+        latch_steps=args.latch_steps,
         task_params=task_params,
         record_trajectory=record_trajectory,
     )

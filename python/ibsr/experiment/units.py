@@ -60,7 +60,8 @@ class ConditionSpec:
 @dataclass(frozen=True)
 class Protocol:
     """How every condition of an experiment is run: runs per condition and their length,
-    the base seed, the goal mode, the task's overrides and whether trajectories are kept."""
+    the base seed, the goal mode and its latch, the task's overrides and whether
+    trajectories are kept."""
 
     n_runs: int
     seed: int
@@ -69,6 +70,8 @@ class Protocol:
     goal_mode: str
     task_params: Mapping[str, Any]
     record_trajectory: bool
+    #: Consecutive goal steps before the latch closes (``goal_mode="latch"``; 0: at once).
+    latch_steps: int = 5
 
 
 @dataclass(frozen=True)

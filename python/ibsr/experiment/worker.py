@@ -33,6 +33,7 @@ def run_chunk(protocol: Protocol, chunk: Chunk, threads: int = 1) -> list[dict[s
         episodes=protocol.episodes,
         steps=protocol.steps,
         goal_mode=protocol.goal_mode,
+        latch_steps=protocol.latch_steps,
         task_params=dict(protocol.task_params) if protocol.task_params else None,
         threads=threads,
         record_trajectory=protocol.record_trajectory,

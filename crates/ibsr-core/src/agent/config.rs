@@ -79,6 +79,9 @@ pub struct InformedConfig {
     pub selection: Selection,
     /// The temperature schedule of each episode (`T_max`, `T_min`, `ε`).
     pub annealing: Annealing,
+    /// Whether the scores include the Q-bias (`false`: `Q ∓ w · I`, the
+    /// `tosl-ibsr-noqbias` ablation).
+    pub q_bias: bool,
     /// As for [`Selector::QBiased`].
     pub bias_naive_max_size: usize,
 }
@@ -153,7 +156,14 @@ struct WireConfig {
     t_max: f64,
     t_min: f64,
     epsilon: f64,
+    /// Absent in configurations saved before the option existed: the bias was always on.
+    #[serde(default = "default_q_bias")]
+    q_bias: bool,
     bias_naive_max_size: usize,
+}
+
+fn default_q_bias() -> bool {
+    true
 }
 
 /// The defaults of every selector parameter (what a preset has for the selectors it does
@@ -193,6 +203,14 @@ impl TryFrom<WireConfig> for AgentConfig {
             ),
         };
         check_non_negative("heuristic_weight", w.heuristic_weight)?;
+        if !w.q_bias && w.selector != SelectorKind::Informed {
+            return Err(Error::invalid(
+                "q_bias",
+                false,
+                "applies to the informed selector only (boltzmann never has the bias, \
+                 q_biased always has it)",
+            ));
+        }
         let annealing = Annealing::new(w.t_max, w.t_min, w.epsilon)?;
         let lrle = w.lrle.then_some(LrleConfig { window });
         let selector = match w.selector {
@@ -210,6 +228,7 @@ impl TryFrom<WireConfig> for AgentConfig {
                 heuristic_sign: w.heuristic_sign,
                 selection: w.selection,
                 annealing,
+                q_bias: w.q_bias,
                 bias_naive_max_size: w.bias_naive_max_size,
             }),
         };
@@ -252,6 +271,7 @@ impl From<&AgentConfig> for WireConfig {
             t_max: DEFAULT_T_MAX,
             t_min: DEFAULT_T_MIN,
             epsilon: DEFAULT_EPSILON,
+            q_bias: true,
             bias_naive_max_size: DEFAULT_NAIVE_MAX_SIZE,
         };
         let mut set_lrle = |lrle: &Option<LrleConfig>| {
@@ -278,6 +298,7 @@ impl From<&AgentConfig> for WireConfig {
                 w.selection = i.selection;
                 let a = &i.annealing;
                 (w.t_max, w.t_min, w.epsilon) = (a.t_max(), a.t_min(), a.epsilon());
+                w.q_bias = i.q_bias;
                 w.bias_naive_max_size = i.bias_naive_max_size;
             }
         }
@@ -297,6 +318,19 @@ pub enum ConfigBase<'a> {
 /// Parses the JSON form, turning the parser's complaint into [`Error::InvalidConfig`].
 fn wire_from_value(value: Value) -> Result<WireConfig> {
     serde_json::from_value(value).map_err(|e| Error::InvalidConfig(e.to_string()))
+}
+
+/// TOSL-iBSR's informed selector with the defaults of [`AgentConfig`].
+fn default_informed() -> InformedConfig {
+    InformedConfig {
+        heuristic_weight: DEFAULT_HEURISTIC_WEIGHT,
+        heuristic_sign: HeuristicSign::Subtract,
+        selection: Selection::Sample,
+        annealing: Annealing::new(DEFAULT_T_MAX, DEFAULT_T_MIN, DEFAULT_EPSILON)
+            .expect("the default annealing is valid"),
+        q_bias: true,
+        bias_naive_max_size: DEFAULT_NAIVE_MAX_SIZE,
+    }
 }
 
 impl AgentConfig {
@@ -337,33 +371,115 @@ impl AgentConfig {
     /// TOSL-iBSR: true online Sarsa(λ) with informed-biased softmax selection and annealing;
     /// α = 0.1, γ = 0.9, λ = 0.9, exact traces, the informed defaults of [`AgentConfig`].
     pub fn tosl_ibsr() -> Self {
-        let selector = Selector::Informed(InformedConfig {
-            heuristic_weight: DEFAULT_HEURISTIC_WEIGHT,
-            heuristic_sign: HeuristicSign::Subtract,
-            selection: Selection::Sample,
-            annealing: Annealing::new(DEFAULT_T_MAX, DEFAULT_T_MIN, DEFAULT_EPSILON)
-                .expect("the default annealing is valid"),
-            bias_naive_max_size: DEFAULT_NAIVE_MAX_SIZE,
-        });
-        Self::base("tosl-ibsr", LearnerKind::TrueOnlineSarsa, selector)
+        Self::base(
+            "tosl-ibsr",
+            LearnerKind::TrueOnlineSarsa,
+            Selector::Informed(default_informed()),
+        )
     }
 
-    /// The preset called `name`: `"q-sr"`, `"tosl-qbiassr"` or `"tosl-ibsr"` (case and
-    /// `_`/`-` insensitive).
+    /// TOSL-iBSR with `informed` changed by `edit` and the name `name`: the readings and
+    /// controls of docs/design.md §12 that differ from the default in the selector only.
+    fn tosl_ibsr_with(name: &str, edit: impl FnOnce(&mut InformedConfig)) -> Self {
+        let mut informed = default_informed();
+        edit(&mut informed);
+        Self::base(
+            name,
+            LearnerKind::TrueOnlineSarsa,
+            Selector::Informed(informed),
+        )
+    }
+
+    /// The preset called `name` (case and `_`/`-` insensitive; `qsr` for `q-sr`): one of
+    /// [`AgentConfig::NAMES`].
+    ///
+    /// - `q-sr`, `tosl-qbiassr`, `tosl-ibsr`: the paper's comparison.
+    /// - `tosl-ibsr-paper`: the selector as printed: `Q_biased + I`, weight 1, argmax.
+    /// - `tosl-ibsr-signfix`: the same with the sign corrected: `Q_biased − I`, weight 1,
+    ///   argmax.
+    /// - `tosl-ibsr-alpha0`, `tosl-ibsr-alpha0-argmax`: TOSL-iBSR with α = 0 (nothing is
+    ///   learned: the heuristic, the untrained bias and the annealing alone), sampled and argmax.
+    /// - `q-ibsr`: Q-learning with TOSL-iBSR's informed selector.
+    /// - `tosl-sr`: true online Sarsa(λ) with plain Boltzmann at `T = 1` (no bias, no LRLE).
+    /// - `tosl-ibsr-noqbias`: TOSL-iBSR's scores without the Q-bias, `Q − w · I`.
+    /// - `tosl-ibsr-noanneal`: TOSL-iBSR at the fixed temperature `T = T_max = 1`.
+    ///
+    /// ```
+    /// use ibsr_core::{AgentConfig, LearnerKind, agent::Selector};
+    /// let c = AgentConfig::by_name("q-ibsr")?;
+    /// assert_eq!(c.learner, LearnerKind::QLearning);
+    /// assert!(matches!(c.selector, Selector::Informed(_)));
+    /// assert_eq!(AgentConfig::by_name("TOSL_IBSR_ALPHA0")?.alpha, 0.0);
+    /// # Ok::<(), ibsr_core::Error>(())
+    /// ```
     pub fn by_name(name: &str) -> Result<Self> {
-        match name.to_ascii_lowercase().replace('_', "-").as_str() {
-            "q-sr" | "qsr" => Ok(Self::q_sr()),
-            "tosl-qbiassr" => Ok(Self::tosl_qbiassr()),
-            "tosl-ibsr" => Ok(Self::tosl_ibsr()),
-            _ => Err(Error::InvalidConfig(format!(
-                "unknown agent `{name}`: expected one of {:?}",
-                Self::NAMES
-            ))),
-        }
+        let key = name.to_ascii_lowercase().replace('_', "-");
+        let config = match key.as_str() {
+            "q-sr" | "qsr" => Self::q_sr(),
+            "tosl-qbiassr" => Self::tosl_qbiassr(),
+            "tosl-ibsr" => Self::tosl_ibsr(),
+            "tosl-ibsr-paper" => Self::tosl_ibsr_with("tosl-ibsr-paper", |c| {
+                c.heuristic_sign = HeuristicSign::PaperLiteral;
+                c.heuristic_weight = 1.0;
+                c.selection = Selection::Argmax;
+            }),
+            "tosl-ibsr-signfix" => Self::tosl_ibsr_with("tosl-ibsr-signfix", |c| {
+                c.heuristic_weight = 1.0;
+                c.selection = Selection::Argmax;
+            }),
+            "tosl-ibsr-alpha0" => AgentConfig {
+                alpha: 0.0,
+                ..Self::tosl_ibsr_with("tosl-ibsr-alpha0", |_| {})
+            },
+            "tosl-ibsr-alpha0-argmax" => AgentConfig {
+                alpha: 0.0,
+                ..Self::tosl_ibsr_with("tosl-ibsr-alpha0-argmax", |c| {
+                    c.selection = Selection::Argmax;
+                })
+            },
+            "q-ibsr" => Self::base(
+                "q-ibsr",
+                LearnerKind::QLearning,
+                Selector::Informed(default_informed()),
+            ),
+            "tosl-sr" => Self::base(
+                "tosl-sr",
+                LearnerKind::TrueOnlineSarsa,
+                Selector::Boltzmann {
+                    temperature: DEFAULT_TEMPERATURE,
+                    lrle: None,
+                },
+            ),
+            "tosl-ibsr-noqbias" => Self::tosl_ibsr_with("tosl-ibsr-noqbias", |c| c.q_bias = false),
+            "tosl-ibsr-noanneal" => Self::tosl_ibsr_with("tosl-ibsr-noanneal", |c| {
+                c.annealing = Annealing::new(DEFAULT_T_MAX, DEFAULT_T_MAX, 0.0)
+                    .expect("a constant temperature is a valid annealing");
+            }),
+            _ => {
+                return Err(Error::InvalidConfig(format!(
+                    "unknown agent `{name}`: expected one of {:?}",
+                    Self::NAMES
+                )));
+            }
+        };
+        Ok(config)
     }
 
-    /// The names [`AgentConfig::by_name`] accepts.
-    pub const NAMES: [&'static str; 3] = ["q-sr", "tosl-qbiassr", "tosl-ibsr"];
+    /// The names [`AgentConfig::by_name`] accepts: the paper's three learners, then the
+    /// selector readings and the controls of docs/design.md §12.
+    pub const NAMES: [&'static str; 11] = [
+        "q-sr",
+        "tosl-qbiassr",
+        "tosl-ibsr",
+        "tosl-ibsr-paper",
+        "tosl-ibsr-signfix",
+        "tosl-ibsr-alpha0",
+        "tosl-ibsr-alpha0-argmax",
+        "q-ibsr",
+        "tosl-sr",
+        "tosl-ibsr-noqbias",
+        "tosl-ibsr-noanneal",
+    ];
 
     /// Checks every parameter; the error names the first bad one. (A configuration that
     /// came from JSON has been checked already; this is for one built or edited in Rust.)

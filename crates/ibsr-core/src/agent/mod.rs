@@ -54,9 +54,9 @@ impl Temperature {
 pub(crate) enum SelectorState {
     Boltzmann(Temperature),
     QBiased(QBias, Temperature),
-    /// `params.annealing` is the live schedule.
+    /// `params.annealing` is the live schedule; `bias` is `None` when `params.q_bias` is off.
     Informed {
-        bias: QBias,
+        bias: Option<QBias>,
         params: InformedConfig,
     },
 }
@@ -66,14 +66,16 @@ impl SelectorState {
     pub(crate) fn bias(&self) -> Option<&QBias> {
         match self {
             SelectorState::Boltzmann(_) => None,
-            SelectorState::QBiased(bias, _) | SelectorState::Informed { bias, .. } => Some(bias),
+            SelectorState::QBiased(bias, _) => Some(bias),
+            SelectorState::Informed { bias, .. } => bias.as_ref(),
         }
     }
 
     pub(crate) fn bias_mut(&mut self) -> Option<&mut QBias> {
         match self {
             SelectorState::Boltzmann(_) => None,
-            SelectorState::QBiased(bias, _) | SelectorState::Informed { bias, .. } => Some(bias),
+            SelectorState::QBiased(bias, _) => Some(bias),
+            SelectorState::Informed { bias, .. } => bias.as_mut(),
         }
     }
 
@@ -167,7 +169,10 @@ impl Agent {
                 Temperature::new(*temperature, lrle, window_for)?,
             ),
             Selector::Informed(params) => SelectorState::Informed {
-                bias: bias(params.bias_naive_max_size)?,
+                bias: params
+                    .q_bias
+                    .then(|| bias(params.bias_naive_max_size))
+                    .transpose()?,
                 params: *params,
             },
         };
@@ -235,7 +240,10 @@ impl Agent {
                 sample_boltzmann(&self.z, t, &mut self.rng, &mut self.scratch)
             }
             SelectorState::Informed { bias, params } => {
-                biased(bias, &mut self.z, &mut self.scratch)?;
+                match bias {
+                    Some(bias) => biased(bias, &mut self.z, &mut self.scratch)?,
+                    None => self.z.copy_from_slice(row),
+                }
                 add_heuristic(
                     &mut self.z,
                     heuristic,
