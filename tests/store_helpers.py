@@ -59,7 +59,7 @@ def stored_units(out: Path) -> tuple[int, int]:
 
 
 def without_timing(summary_json: Path) -> Any:
-    """``summary.json`` without the CPU-time and worker-time fields (measurements) and the
+    """``summary.json`` without the CPU-, wall- and worker-time fields (measurements) and the
     run name (it holds the time the study started)."""
 
     def strip(value: Any) -> Any:
@@ -67,7 +67,7 @@ def without_timing(summary_json: Path) -> Any:
             return {
                 k: strip(v)
                 for k, v in value.items()
-                if k not in ("cpu_time_per_step_s", "worker_time_s")
+                if k not in ("cpu_time_per_step_s", "wall_time_per_step_s", "worker_time_s")
             }
         if isinstance(value, list):
             return [strip(v) for v in value]
@@ -78,11 +78,11 @@ def without_timing(summary_json: Path) -> Any:
     return summary
 
 
-def table_without_cpu(table_md: Path) -> list[list[str]]:
-    """``table.md``'s cells without its three CPU-time columns."""
+def table_without_timing(table_md: Path) -> list[list[str]]:
+    """``table.md``'s cells without its CPU- and wall-time columns."""
     rows = [line.split("|") for line in table_md.read_text().splitlines()]
     head = rows[0]
-    keep = [i for i, h in enumerate(head) if "CPU" not in h]
+    keep = [i for i, h in enumerate(head) if "CPU" not in h and "wall" not in h]
     return [[r[i] for i in keep] for r in rows]
 
 
@@ -92,4 +92,4 @@ def same_files(a: Path, b: Path) -> None:
     for name in sorted(export_files("curves.csv", "episodes.csv")):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     assert without_timing(a / "summary.json") == without_timing(b / "summary.json")
-    assert table_without_cpu(a / "table.md") == table_without_cpu(b / "table.md")
+    assert table_without_timing(a / "table.md") == table_without_timing(b / "table.md")

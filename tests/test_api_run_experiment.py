@@ -23,9 +23,17 @@ def test_records_have_the_documented_shapes():
             assert run[key].shape == (3,), key
         assert run["reached_goal"].dtype == np.bool_
         assert run["first_goal_step"].dtype == np.int64
-        for key in ["cpu_learner_s", "cpu_env_s", "cpu_total_s"]:
+        for key in [
+            "cpu_learner_s",
+            "cpu_env_s",
+            "cpu_total_s",
+            "wall_learner_s",
+            "wall_env_s",
+            "wall_total_s",
+        ]:
             assert isinstance(run[key], float) and run[key] >= 0.0
         assert run["cpu_total_s"] >= run["cpu_learner_s"]
+        assert run["wall_total_s"] >= run["wall_learner_s"]
         assert isinstance(run["steps"], int) and 0 < run["steps"] <= 3 * 400
         steps = np.arange(1, 401)
         np.testing.assert_allclose(
@@ -159,4 +167,7 @@ def test_physical_tasks_run_and_report_cpu_time():
         for run in runs:
             assert run["cpu_env_s"] > 0.0 and run["cpu_learner_s"] > 0.0
             assert run["cpu_total_s"] >= run["cpu_env_s"] + run["cpu_learner_s"] - 1e-9
+            assert run["wall_total_s"] >= run["wall_env_s"] + run["wall_learner_s"] - 1e-9
+            # One thread cannot use more CPU than the wall time that passed.
+            assert run["cpu_total_s"] <= run["wall_total_s"] + 1e-6
             assert np.isfinite(run["trajectory"]).all()

@@ -49,8 +49,9 @@ def test_reproduce_quick_writes_every_promised_file(quick_run):
             assert -10.0 <= mar["ci95"][0] and mar["ci95"][1] <= 10.0
             assert 0.0 <= s["success_rate"]["mean"] <= 1.0
             for part in ("learner", "simulator", "total"):
-                cpu = s["cpu_time_per_step_s"][part]
-                assert finite(cpu["mean"]) and cpu["mean"] > 0.0
+                for clock in ("cpu", "wall"):
+                    spent = s[f"{clock}_time_per_step_s"][part]
+                    assert finite(spent["mean"]) and spent["mean"] > 0.0
             assert (
                 s["cpu_time_per_step_s"]["total"]["mean"]
                 >= (s["cpu_time_per_step_s"]["simulator"]["mean"])

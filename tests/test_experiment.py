@@ -20,7 +20,9 @@ import ibsr
 from ibsr import experiment
 
 
-def make_record(rewards, first_goal, collisions, path, cpu=(1.0, 2.0, 3.5), traps=None):
+def make_record(
+    rewards, first_goal, collisions, path, cpu=(1.0, 2.0, 3.5), wall=(2.0, 4.0, 8.0), traps=None
+):
     rewards = np.asarray(rewards, dtype=np.float64)
     episodes, steps = rewards.shape
     rec = {
@@ -34,6 +36,9 @@ def make_record(rewards, first_goal, collisions, path, cpu=(1.0, 2.0, 3.5), trap
         "cpu_learner_s": cpu[0],
         "cpu_env_s": cpu[1],
         "cpu_total_s": cpu[2],
+        "wall_learner_s": wall[0],
+        "wall_env_s": wall[1],
+        "wall_total_s": wall[2],
         "steps": episodes * steps,
     }
     if traps is not None:
@@ -68,6 +73,9 @@ def test_per_run_metrics_by_hand():
     # CPU seconds per simulated step: 8 steps per run.
     assert m["cpu_learner"].tolist() == [1.0 / 8] * 2
     assert m["cpu_total"].tolist() == [3.5 / 8] * 2
+    # Wall seconds apart from the CPU seconds.
+    assert m["wall_learner"].tolist() == [2.0 / 8] * 2
+    assert m["wall_total"].tolist() == [8.0 / 8] * 2
 
 
 def test_summary_means_cis_and_per_episode():
@@ -80,6 +88,7 @@ def test_summary_means_cis_and_per_episode():
     assert s["runs_reaching_goal"] == 2
     assert s["trap_events_total"] == 4
     assert s["cpu_time_per_step_s"]["simulator"]["mean"] == pytest.approx(2.0 / 8)
+    assert s["wall_time_per_step_s"]["simulator"]["mean"] == pytest.approx(4.0 / 8)
     pe = s["per_episode"]
     assert [e["mean"] for e in pe["final_average_reward"]] == [0.0, 1.5]
     assert [e["mean"] for e in pe["success_rate"]] == [0.5, 1.0]
@@ -133,8 +142,10 @@ def test_markdown_table_has_one_row_per_condition_with_cis():
     assert len(lines) == 4
     assert lines[2].startswith("| maze4x4 | q-sr | 2 | 0.750 [")
     assert "traps" in lines[0]
-    # CPU µs per step, learner: 1 s / 8 steps = 125000 µs.
+    # CPU µs per step, learner: 1 s / 8 steps = 125000 µs; wall, total: 8 s / 8 steps.
     assert "125000.00" in lines[2]
+    assert lines[0].endswith("| CPU µs/step total | wall µs/step total | traps / episode |")
+    assert "1000000.0 [1000000.0, 1000000.0]" in lines[2]
 
 
 def test_curves_and_episodes_csv_are_tidy(tmp_path):

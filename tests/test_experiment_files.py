@@ -27,6 +27,9 @@ def constant_condition(scene, learner, reward, runs=2, episodes=2, steps=3):
                 "cpu_learner_s": 1.0,
                 "cpu_env_s": 1.0,
                 "cpu_total_s": 2.0,
+                "wall_learner_s": 1.0,
+                "wall_env_s": 1.0,
+                "wall_total_s": 2.0,
                 "steps": episodes * steps,
             }
         )

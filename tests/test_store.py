@@ -52,7 +52,8 @@ def test_a_stored_run_decodes_to_exactly_the_native_record(trajectory):
                  "path_length", "traps"):  # fmt: skip
         np.testing.assert_array_equal(decoded[name], record[name], err_msg=name)
         assert np.asarray(decoded[name]).dtype.kind == np.asarray(record[name]).dtype.kind
-    for name in ("seed", "steps", "cpu_learner_s", "cpu_env_s", "cpu_total_s"):
+    times = ("cpu_learner_s", "cpu_env_s", "cpu_total_s", "wall_learner_s", "wall_env_s")
+    for name in ("seed", "steps", *times, "wall_total_s"):
         assert decoded[name] == record[name], name
     if trajectory:
         # Only the last episode is kept: the figure draws it.

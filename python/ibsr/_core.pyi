@@ -452,5 +452,7 @@ def run_experiment(
     ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
     ``trajectory`` (episodes, steps + 1, 2) float64 when recorded (row k: the position after
     k steps; back at the start after a restart); ``cpu_learner_s``,
-    ``cpu_env_s``, ``cpu_total_s`` float; ``steps`` int; ``seed`` int; ``agent`` str.
+    ``cpu_env_s``, ``cpu_total_s`` float (CPU time of the run's thread, s) and
+    ``wall_learner_s``, ``wall_env_s``, ``wall_total_s`` float (wall time, s); ``steps`` int;
+    ``seed`` int; ``agent`` str.
     """

@@ -52,6 +52,7 @@
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod clock;
 pub mod env;
 pub mod error;
 pub mod evaluate;

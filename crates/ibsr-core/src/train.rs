@@ -1,12 +1,12 @@
 //! The training loop and the run record (docs/design.md §7), and independent runs in parallel.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, AgentConfig};
+use crate::clock::{Spent, Stamp};
 use crate::env::Env;
 use crate::error::{Error, Result};
 use crate::learner::Step;
@@ -68,7 +68,8 @@ pub struct TrainConfig {
     pub goal_mode: GoalMode,
     /// Keep every position, state and action.
     pub record_trajectory: bool,
-    /// Time the learner and the environment with `std::time::Instant` (changes no result).
+    /// Time the learner and the environment, in CPU time of the run's thread and in wall
+    /// time ([`Timing`]; changes no result).
     pub measure_time: bool,
     /// A "trap" is this many consecutive steps choosing the same action in the same state with
     /// zero reward (e.g. "stay" in open space under argmax selection); each such run of
@@ -209,15 +210,27 @@ impl Trajectory {
     }
 }
 
-/// CPU time of a run, seconds (0 when not measured).
+/// The time a run took, seconds (0 when not measured): CPU time of the thread that ran it
+/// ([`crate::clock::thread_cpu_time`], which a loaded machine does not inflate) and, apart,
+/// wall-clock time (which it does). Reading the clocks costs a little of both, inside the
+/// timed sections.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Timing {
-    /// Time in the agent (selection and learning).
+    /// CPU time in the agent (selection and learning).
     pub learner_seconds: f64,
-    /// Time in the environment (reset, step, heuristic, position).
+    /// CPU time in the environment (reset, step, heuristic).
     pub env_seconds: f64,
-    /// Time of the whole run.
+    /// CPU time of the whole run.
     pub total_seconds: f64,
+    /// Wall time in the agent.
+    #[serde(default)]
+    pub wall_learner_seconds: f64,
+    /// Wall time in the environment.
+    #[serde(default)]
+    pub wall_env_seconds: f64,
+    /// Wall time of the whole run.
+    #[serde(default)]
+    pub wall_total_seconds: f64,
     /// Number of simulated steps (the denominator for per-step costs).
     pub steps: usize,
 }
@@ -278,11 +291,11 @@ pub(crate) fn check_env_fits<E: Env + ?Sized>(env: &E, agent: &Agent) -> Result<
     Ok(())
 }
 
-/// Adds the elapsed time of `f` to `acc` when timing is on.
+/// Adds the CPU and wall time of `f` to `acc` when timing is on.
 #[inline]
-fn timed<T>(on: bool, acc: &mut Duration, f: impl FnOnce() -> T) -> T {
+fn timed<T>(on: bool, acc: &mut Spent, f: impl FnOnce() -> T) -> T {
     if on {
-        let t0 = Instant::now();
+        let t0 = Stamp::now();
         let out = f();
         *acc += t0.elapsed();
         out
@@ -335,8 +348,8 @@ pub fn train<E: Env + ?Sized>(
     config.validate()?;
     check_env_fits(env, agent)?;
     let on = config.measure_time;
-    let run_start = Instant::now();
-    let (mut t_learn, mut t_env) = (Duration::ZERO, Duration::ZERO);
+    let run_start = Stamp::now();
+    let (mut t_learn, mut t_env) = (Spent::default(), Spent::default());
     let n_steps = config.steps_per_episode;
     let mut rewards = Vec::with_capacity(config.episodes * n_steps);
     let mut average_reward = Vec::with_capacity(config.episodes * n_steps);
@@ -497,10 +510,14 @@ pub fn train<E: Env + ?Sized>(
         }
     }
     let timing = if on {
+        let total = run_start.elapsed();
         Timing {
-            learner_seconds: t_learn.as_secs_f64(),
-            env_seconds: t_env.as_secs_f64(),
-            total_seconds: run_start.elapsed().as_secs_f64(),
+            learner_seconds: t_learn.cpu.as_secs_f64(),
+            env_seconds: t_env.cpu.as_secs_f64(),
+            total_seconds: total.cpu.as_secs_f64(),
+            wall_learner_seconds: t_learn.wall.as_secs_f64(),
+            wall_env_seconds: t_env.wall.as_secs_f64(),
+            wall_total_seconds: total.wall.as_secs_f64(),
             steps: simulated,
         }
     } else {

@@ -287,7 +287,11 @@ fn timing_changes_no_result() {
     let (q2, r2, s2, t2) = run(false);
     assert_eq!((q1, r1, s1), (q2, r2, s2));
     assert!(t1.total_seconds > 0.0 && t1.learner_seconds > 0.0);
-    assert_eq!(t2.total_seconds, 0.0);
+    assert!(t1.wall_total_seconds > 0.0 && t1.wall_learner_seconds > 0.0);
+    // The parts are timed inside the whole, on both clocks.
+    assert!(t1.learner_seconds + t1.env_seconds <= t1.total_seconds);
+    assert!(t1.wall_learner_seconds + t1.wall_env_seconds <= t1.wall_total_seconds);
+    assert_eq!((t2.total_seconds, t2.wall_total_seconds), (0.0, 0.0));
     assert_eq!(t1.steps, t2.steps);
 }
 

@@ -35,7 +35,9 @@ use crate::scene::scene_from_py;
 /// ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
 /// ``trajectory`` (episodes, steps + 1, 2) float64 if ``record_trajectory`` (positions in
 /// metres; a latched episode repeats its last position); ``cpu_learner_s``, ``cpu_env_s``,
-/// ``cpu_total_s`` (float seconds, totals of the run); ``steps`` (int, simulated steps);
+/// ``cpu_total_s`` (float seconds of CPU time of the run's thread, totals of the run) and
+/// ``wall_learner_s``, ``wall_env_s``, ``wall_total_s`` (the same in wall-clock time);
+/// ``steps`` (int, simulated steps);
 /// ``seed`` (int); ``agent`` (str).
 #[pyfunction]
 #[pyo3(signature = (

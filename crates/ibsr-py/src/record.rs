@@ -14,8 +14,9 @@ use crate::errors::{Kind, new_err};
 /// `learning_steps` (episodes,) int64; `path_length`, `total_reward`, `final_average_reward`
 /// (episodes,) float64; `trajectory` (episodes, steps + 1, 2) float64 when recorded: row k is
 /// the position after k steps (an episode latched at the goal repeats its last position; after
-/// a restart it is the start again); `cpu_learner_s`, `cpu_env_s`,
-/// `cpu_total_s` floats; `steps` (simulated steps) int; `seed` int; `agent` str.
+/// a restart it is the start again); `cpu_learner_s`, `cpu_env_s`, `cpu_total_s` (CPU time
+/// of the run's thread) and `wall_learner_s`, `wall_env_s`, `wall_total_s` (wall time)
+/// floats; `steps` (simulated steps) int; `seed` int; `agent` str.
 pub fn record_to_dict<'py>(py: Python<'py>, record: &RunRecord) -> PyResult<Bound<'py, PyDict>> {
     let (episodes, steps) = (record.episodes, record.steps_per_episode);
     let shape_err = |e: numpy::ndarray::ShapeError| new_err(Kind::ShapeMismatch, e.to_string());
@@ -68,6 +69,9 @@ pub fn record_to_dict<'py>(py: Python<'py>, record: &RunRecord) -> PyResult<Boun
     d.set_item("cpu_learner_s", record.timing.learner_seconds)?;
     d.set_item("cpu_env_s", record.timing.env_seconds)?;
     d.set_item("cpu_total_s", record.timing.total_seconds)?;
+    d.set_item("wall_learner_s", record.timing.wall_learner_seconds)?;
+    d.set_item("wall_env_s", record.timing.wall_env_seconds)?;
+    d.set_item("wall_total_s", record.timing.wall_total_seconds)?;
     d.set_item("steps", record.timing.steps)?;
     Ok(d)
 }

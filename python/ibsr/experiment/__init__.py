@@ -23,8 +23,12 @@ Metric definitions (per run first, then mean and 95 % percentile-bootstrap CI ov
     Per-episode means of the run's collision steps, distance driven (m) and detected
     "stay/argmax trap" events (when the run records carry them).
 ``cpu_time_per_step_s``
-    CPU time measured in Rust around the learner and the simulator, divided by the number
-    of steps actually simulated (``learner``, ``simulator``, ``total``).
+    CPU time of the run's thread (``CLOCK_THREAD_CPUTIME_ID``), measured in Rust around the
+    learner and the simulator, divided by the number of steps actually simulated
+    (``learner``, ``simulator``, ``total``). Other threads and a loaded machine do not
+    inflate it.
+``wall_time_per_step_s``
+    The same sections timed with the wall clock (which a loaded machine does inflate).
 
 Seeds: every condition of one experiment gets the same base seed, and run ``i`` of a
 condition derives its own seed from (base seed, i) in Rust, so the learners of a scene are

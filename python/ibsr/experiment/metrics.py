@@ -45,6 +45,9 @@ def per_run_metrics(arrays: RunArrays) -> dict[str, NDArray[np.float64]]:
         "cpu_learner": arrays.cpu_learner_s / steps,
         "cpu_simulator": arrays.cpu_env_s / steps,
         "cpu_total": arrays.cpu_total_s / steps,
+        "wall_learner": arrays.wall_learner_s / steps,
+        "wall_simulator": arrays.wall_env_s / steps,
+        "wall_total": arrays.wall_total_s / steps,
     }
     if arrays.traps is not None:
         out["traps"] = arrays.traps.mean(axis=1)
@@ -78,6 +81,11 @@ def summarize_condition(
             "learner": summ(runs["cpu_learner"], 7),
             "simulator": summ(runs["cpu_simulator"], 8),
             "total": summ(runs["cpu_total"], 9),
+        },
+        "wall_time_per_step_s": {
+            "learner": summ(runs["wall_learner"], 20),
+            "simulator": summ(runs["wall_simulator"], 21),
+            "total": summ(runs["wall_total"], 22),
         },
         "runs_reaching_goal": int(np.isfinite(arrays.first_goal_step).any(axis=1).sum()),
         "run_seeds": list(arrays.seeds),

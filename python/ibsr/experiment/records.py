@@ -44,6 +44,9 @@ class RunArrays:
     cpu_learner_s: NDArray[np.float64]  # (runs,)
     cpu_env_s: NDArray[np.float64]  # (runs,)
     cpu_total_s: NDArray[np.float64]  # (runs,)
+    wall_learner_s: NDArray[np.float64]  # (runs,)
+    wall_env_s: NDArray[np.float64]  # (runs,)
+    wall_total_s: NDArray[np.float64]  # (runs,)
     steps: NDArray[np.float64]  # (runs,) steps simulated per run
     seeds: tuple[int, ...] = ()  # the seed each run was trained with, when recorded
 
@@ -104,6 +107,9 @@ def stack_runs(records: Sequence[Mapping[str, Any]]) -> RunArrays:
         cpu_learner_s=take("cpu_learner_s", np.float64),
         cpu_env_s=take("cpu_env_s", np.float64),
         cpu_total_s=take("cpu_total_s", np.float64),
+        wall_learner_s=take("wall_learner_s", np.float64),
+        wall_env_s=take("wall_env_s", np.float64),
+        wall_total_s=take("wall_total_s", np.float64),
         steps=take("steps", np.float64),
         seeds=tuple(int(r["seed"]) for r in records) if all("seed" in r for r in records) else (),
     )

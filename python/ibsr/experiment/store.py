@@ -19,7 +19,8 @@ Tables (docs/design.md §7.1):
     ``params`` (canonical JSON).
 ``units``
     One row per finished run: ``condition``, ``run``, ``seed`` (decimal text: a u64),
-    ``steps``, ``cpu_learner_s``, ``cpu_env_s``, ``cpu_total_s`` (float64), ``episodes``
+    ``steps``, ``cpu_learner_s``, ``cpu_env_s``, ``cpu_total_s`` (CPU time of the run's
+    thread), ``wall_learner_s``, ``wall_env_s``, ``wall_total_s`` (float64), ``episodes``
     (JSON of the per-episode lists ``reached_goal``, ``first_goal_step``, ``collisions``,
     ``path_length``, ``traps``: Python's float repr, which round-trips float64 exactly),
     ``rewards`` (the run's per-step rewards, float64 little-endian, zlib), ``trajectory``
@@ -72,7 +73,8 @@ __all__ = [
 
 #: The store's file name inside an experiment's output directory.
 STORE_FILE = "runs.sqlite"
-_SCHEMA = 1
+# 2: the wall-time columns beside the CPU-time ones.
+_SCHEMA = 2
 # The per-episode fields of a run record kept as JSON (traps only when recorded).
 _EPISODE_FIELDS = ("reached_goal", "first_goal_step", "collisions", "path_length", "traps")
 
@@ -89,7 +91,8 @@ CREATE TABLE sessions (
 CREATE TABLE units (
     condition INTEGER NOT NULL REFERENCES conditions(id), run INTEGER NOT NULL,
     seed TEXT NOT NULL, steps INTEGER NOT NULL, cpu_learner_s REAL NOT NULL,
-    cpu_env_s REAL NOT NULL, cpu_total_s REAL NOT NULL, episodes TEXT NOT NULL,
+    cpu_env_s REAL NOT NULL, cpu_total_s REAL NOT NULL, wall_learner_s REAL NOT NULL,
+    wall_env_s REAL NOT NULL, wall_total_s REAL NOT NULL, episodes TEXT NOT NULL,
     rewards BLOB NOT NULL, trajectory BLOB, wall_s REAL NOT NULL, worker TEXT NOT NULL,
     session INTEGER REFERENCES sessions(id), PRIMARY KEY (condition, run)
 );
@@ -98,15 +101,20 @@ CREATE TABLE units (
 #: The columns of ``units`` that measure an execution rather than hold results: CPU and
 #: wall time, and where and in which session the unit ran. Two executions of the same study
 #: differ in these only (:meth:`RunStore.results`).
-MEASURED_COLUMNS = ("cpu_learner_s", "cpu_env_s", "cpu_total_s", "wall_s", "worker", "session")
+MEASURED_COLUMNS = (
+    *(f"{clock}_{part}_s" for clock in ("cpu", "wall") for part in ("learner", "env", "total")),
+    "wall_s",
+    "worker",
+    "session",
+)
+#: The per-run time columns of ``units``, as the run records name them.
+_TIME_COLUMNS = MEASURED_COLUMNS[:6]
 
 _UNIT_COLUMNS = (
     "run",
     "seed",
     "steps",
-    "cpu_learner_s",
-    "cpu_env_s",
-    "cpu_total_s",
+    *_TIME_COLUMNS,
     "episodes",
     "rewards",
     "trajectory",
@@ -191,9 +199,7 @@ def encode_run(run: int, record: Mapping[str, Any], wall_s: float = 0.0) -> dict
         "run": run,
         "seed": str(int(record["seed"])),
         "steps": int(record["steps"]),
-        "cpu_learner_s": float(record["cpu_learner_s"]),
-        "cpu_env_s": float(record["cpu_env_s"]),
-        "cpu_total_s": float(record["cpu_total_s"]),
+        **{c: float(record[c]) for c in _TIME_COLUMNS},
         "episodes": json.dumps(episodes, separators=(",", ":")),
         "rewards": _pack(rewards),
         "trajectory": None if trajectory is None else _pack(np.asarray(trajectory)[-1]),
@@ -214,9 +220,7 @@ def decode_run(row: sqlite3.Row | Mapping[str, Any]) -> dict[str, Any]:
         **episodes,
         "seed": int(row["seed"]),
         "steps": row["steps"],
-        "cpu_learner_s": row["cpu_learner_s"],
-        "cpu_env_s": row["cpu_env_s"],
-        "cpu_total_s": row["cpu_total_s"],
+        **{c: row[c] for c in _TIME_COLUMNS},
         "trajectory": None,
     }
     if row["trajectory"] is not None:

@@ -43,13 +43,14 @@ def markdown_table(conditions: Sequence[ConditionResult]) -> str:
         "CPU µs/step learner",
         "CPU µs/step sim",
         "CPU µs/step total",
+        "wall µs/step total",
     ]
     if has_traps:
         head.append("traps / episode")
     rows = []
     for c in conditions:
         s = c.summary
-        cpu = s["cpu_time_per_step_s"]
+        cpu, wall = s["cpu_time_per_step_s"], s["wall_time_per_step_s"]
         fg = s["first_goal_step"]
         first = format_ci(fg, digits=0)
         if fg.get("mean") is not None and fg["n"] < s["n_runs"]:
@@ -65,6 +66,7 @@ def markdown_table(conditions: Sequence[ConditionResult]) -> str:
             format_ci(cpu["learner"], 1e6, 2),
             format_ci(cpu["simulator"], 1e6, 1),
             format_ci(cpu["total"], 1e6, 1),
+            format_ci(wall["total"], 1e6, 1),
         ]
         if has_traps:
             row.append(format_ci(s["traps"], digits=1) if "traps" in s else "—")
