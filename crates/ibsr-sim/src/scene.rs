@@ -52,10 +52,16 @@ pub const MAX_OBSTACLE_COORDINATE: f64 = 100.0 * MAX_EXTENT;
 /// The most grid cells a scene may have (`⌈width / cell_size⌉ · ⌈height / cell_size⌉`).
 pub const MAX_CELLS: usize = 1 << 22;
 
-/// The scenes shipped with the crate, as `(name, TOML text)`.
-const BUILTIN: [(&str, &str); 2] = [
+/// The scenes shipped with the crate, as `(name, TOML text)`: the paper's two, then their
+/// variants for 0.25 m cells (docs/design.md §12.1).
+const BUILTIN: [(&str, &str); 4] = [
     ("maze4x4", include_str!("../scenes/maze4x4.toml")),
     ("scatter6x6", include_str!("../scenes/scatter6x6.toml")),
+    ("maze4x4-fine", include_str!("../scenes/maze4x4-fine.toml")),
+    (
+        "scatter6x6-fine",
+        include_str!("../scenes/scatter6x6-fine.toml"),
+    ),
 ];
 
 fn default_true() -> bool {
@@ -158,7 +164,8 @@ impl Scene {
         BUILTIN.iter().map(|(n, _)| *n).collect()
     }
 
-    /// A built-in scene by name (`maze4x4`, `scatter6x6`).
+    /// A built-in scene by name (`maze4x4`, `scatter6x6`, and their 0.25 m cell variants
+    /// `maze4x4-fine`, `scatter6x6-fine`).
     pub fn builtin(name: &str) -> Result<Scene> {
         let (_, text) =
             BUILTIN

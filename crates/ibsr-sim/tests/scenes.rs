@@ -130,7 +130,10 @@ fn files_load_save_and_report_their_path() {
         e.contains("maze5x5") && e.contains("maze4x4") && e.contains("scatter6x6"),
         "{e}"
     );
-    assert_eq!(Scene::builtin_names(), vec!["maze4x4", "scatter6x6"]);
+    assert_eq!(
+        Scene::builtin_names(),
+        vec!["maze4x4", "scatter6x6", "maze4x4-fine", "scatter6x6-fine"]
+    );
 }
 
 /// The coordinates documented in `scenes/README.md`, written out independently here.
@@ -201,6 +204,86 @@ fn shipped_scenes_match_their_documented_coordinates() {
     );
     // Enclosed: four boundary walls outside the area.
     assert_eq!(scatter.colliders().len(), 5 + 4);
+}
+
+/// The 0.25 m cell variants, as `scenes/README.md` documents them: the maze's walls moved
+/// 0.125 m across their length, the scatter layout translated by (0.125, 0.125) and three of
+/// its tilted obstacles 0.05 m further, start and goal 0.125 m north-east; sizes, angles,
+/// areas and goal radii unchanged.
+#[test]
+fn fine_variants_match_their_documented_coordinates() {
+    let fine = |name: &str| {
+        let s = Scene::builtin(name).unwrap();
+        assert_eq!(s.cell_size(), 0.25, "{name}");
+        assert_eq!((s.start().x, s.start().y), (0.875, 0.875), "{name}");
+        s
+    };
+    let maze = fine("maze4x4-fine");
+    assert_eq!((maze.width(), maze.height()), (4.0, 4.0));
+    assert_eq!(
+        (maze.goal().x, maze.goal().y, maze.goal().radius),
+        (3.375, 3.375, 0.5)
+    );
+    assert_eq!(
+        obstacle_layout(&maze),
+        vec![
+            ([1.0, 1.875], [2.0, 0.1], 0.0),
+            ([2.875, 0.5], [0.1, 1.0], 0.0),
+            ([3.5, 2.875], [1.0, 0.1], 0.0),
+            ([1.875, 3.5], [0.1, 1.0], 0.0),
+        ]
+    );
+    let scatter = fine("scatter6x6-fine");
+    assert_eq!(
+        (scatter.goal().x, scatter.goal().y, scatter.goal().radius),
+        (5.375, 5.375, 0.5)
+    );
+    let original = Scene::builtin("scatter6x6").unwrap();
+    let nudge = [
+        [0.05, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.05],
+        [0.0, 0.0],
+        [0.0, 0.05],
+    ];
+    let pairs = obstacle_layout(&scatter)
+        .into_iter()
+        .zip(obstacle_layout(&original));
+    assert_eq!(pairs.len(), nudge.len());
+    for (((c, size, angle), (c0, size0, angle0)), d) in pairs.zip(nudge) {
+        assert_eq!((size, angle), (size0, angle0));
+        let expected = [c0[0] + 0.125 + d[0], c0[1] + 0.125 + d[1]];
+        assert!((c[0] - expected[0]).abs() < 1e-12 && (c[1] - expected[1]).abs() < 1e-12);
+    }
+}
+
+/// In every shipped scene, the centre-line of each axis-aligned wall, the start and the goal
+/// lie half a cell off the cell boundaries (a wall on a boundary blocks two rows of cells,
+/// docs/design.md §6.1); start and goal are cell centres.
+#[test]
+fn no_wall_centre_line_lies_on_a_cell_boundary() {
+    for name in Scene::builtin_names() {
+        let scene = Scene::builtin(name).unwrap();
+        let c = scene.cell_size();
+        let on_centre_line = |v: f64| ((v / c).fract() - 0.5).abs() < 1e-9;
+        for (k, o) in scene.obstacles().iter().enumerate() {
+            let centre_line = match (o.angle_deg, o.size[0] < o.size[1]) {
+                (0.0, true) => o.center[0],  // upright: its centre-line is x = centre
+                (0.0, false) => o.center[1], // lying: y = centre
+                _ => continue,               // tilted walls cross cells anyway
+            };
+            assert!(on_centre_line(centre_line), "{name}: obstacle {k}");
+        }
+        for (what, p) in [
+            ("start", [scene.start().x, scene.start().y]),
+            ("goal", [scene.goal().x, scene.goal().y]),
+        ] {
+            assert!(
+                on_centre_line(p[0]) && on_centre_line(p[1]),
+                "{name}: {what}"
+            );
+        }
+    }
 }
 
 /// The library's passability check (a lattice search with the disk's clearance).
