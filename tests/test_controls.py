@@ -52,7 +52,8 @@ def test_every_control_is_a_preset_with_its_documented_selector():
             c["selection"],
         )
         assert got == want, name
-        assert c["q_bias"] is (name != "tosl-ibsr-noqbias"), name
+        # q_bias is written only when off (saved agents from before it stay byte-identical).
+        assert c.get("q_bias", True) is (name != "tosl-ibsr-noqbias"), name
         assert (c["epsilon"] == 0.0 and c["t_min"] == c["t_max"]) is (
             name == "tosl-ibsr-noanneal"
         ), name

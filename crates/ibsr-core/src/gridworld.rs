@@ -192,6 +192,35 @@ impl GridWorld {
         self.start
     }
 
+    /// The least number of moves from the start to the goal cell (`None`: unreachable), by
+    /// this grid's own rules: no move into a wall or off the grid, no diagonal past a wall
+    /// corner ([`crate::moves::shortest_moves`]).
+    ///
+    /// ```
+    /// use ibsr_core::gridworld::GridWorld;
+    /// // Under the wall: E, E, E, then NE and N (the NE past the wall's east end from (2, 0)
+    /// // would cut its corner).
+    /// assert_eq!(GridWorld::parse("....G\n.##..\nS....")?.optimal_moves(), Some(5));
+    /// # Ok::<(), ibsr_core::Error>(())
+    /// ```
+    pub fn optimal_moves(&self) -> Option<usize> {
+        crate::moves::shortest_moves(
+            self.width,
+            self.height,
+            self.start,
+            |c| c == self.goal,
+            |c, (dx, dy)| !self.is_blocked(c, dx, dy),
+        )
+    }
+
+    /// Whether the move `(dx, dy)` from cell `c` is blocked: into a wall or off the grid, or
+    /// a diagonal whose two orthogonal neighbours are not both free.
+    fn is_blocked(&self, c: [usize; 2], dx: i64, dy: i64) -> bool {
+        let (x, y) = (c[0] as i64, c[1] as i64);
+        !self.is_free(x + dx, y + dy)
+            || (dx != 0 && dy != 0 && !(self.is_free(x + dx, y) && self.is_free(x, y + dy)))
+    }
+
     /// Whether `[x, y]` is a free cell of the grid (inside and not a wall).
     pub fn is_free(&self, x: i64, y: i64) -> bool {
         x >= 0
@@ -231,8 +260,7 @@ impl Env for GridWorld {
             n_actions: MOVES.len(),
         })?;
         let (x, y) = (self.cell[0] as i64, self.cell[1] as i64);
-        let blocked = !self.is_free(x + dx, y + dy)
-            || (dx != 0 && dy != 0 && !(self.is_free(x + dx, y) && self.is_free(x, y + dy)));
+        let blocked = self.is_blocked(self.cell, dx, dy);
         if !blocked {
             self.cell = [(x + dx) as usize, (y + dy) as usize];
         }

@@ -237,6 +237,16 @@ impl PyTask {
         self.inner.scene().map(|s| PyScene::from(s.clone()))
     }
 
+    /// The optimal route's length: the least number of moves from the start to the goal on
+    /// the task's own cell graph (grid: moves whose straight drive between cell centres
+    /// leaves the body's half-width clear of every wall; gridworld: its own move rules), or
+    /// None when the goal cannot be reached. The wheels task has no cell moves
+    /// (``ibsr.InvalidParameterError``). A run's first goal step (0-based) took
+    /// ``first_goal_step + 1`` moves.
+    fn optimal_moves(&self) -> PyResult<Option<usize>> {
+        self.inner.optimal_moves().py()
+    }
+
     /// The task's complete configuration as a dict (``{}`` for the grid world).
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

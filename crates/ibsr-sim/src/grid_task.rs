@@ -15,8 +15,24 @@ use crate::scene::Scene;
 use crate::sonar::SonarNoise;
 use crate::world::PhysicsConfig;
 
+/// The clearance (m) a move of the optimal route needs on both sides
+/// ([`GridTask::optimal_moves`]): half the robot's body width.
+pub const ROUTE_CLEARANCE: f64 = crate::robot::BODY_WIDTH / 2.0;
+
 /// Names of the grid task's actions, in index order.
 pub const GRID_ACTION_NAMES: [&str; 9] = ibsr_core::moves::MOVE_NAMES;
+
+/// Which positions of the robot count as being at the goal (docs/design.md §12.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalRegion {
+    /// Within the goal radius of the goal point (the scene's, or `goal_radius`): with the
+    /// paper scenes' 0.5 m radius and 0.5 m cells, the goal cell and parts of its neighbours.
+    #[default]
+    Radius,
+    /// Exactly the cell that holds the goal point: the robot's reference point is in it.
+    Cell,
+}
 
 /// Configuration of the [`GridTask`]. `Default` = the values used for the paper's experiment.
 /// Deserialises from JSON or TOML with unknown keys rejected and missing keys defaulted.
@@ -28,8 +44,10 @@ pub struct GridTaskConfig {
     pub physics: PhysicsConfig,
     /// The reward scheme.
     pub reward: RewardConfig,
-    /// Goal radius (m); `None` = the scene's.
+    /// Goal radius (m); `None` = the scene's. Only with `goal_region = radius`.
     pub goal_radius: Option<f64>,
+    /// Which positions count as the goal.
+    pub goal_region: GoalRegion,
     /// Simulated time a move may take before it is cut short (s).
     pub move_time_limit: f64,
     /// Simulated time the `stay` action waits (s).
@@ -66,6 +84,7 @@ impl Default for GridTaskConfig {
             },
             reward: RewardConfig::default(),
             goal_radius: None,
+            goal_region: GoalRegion::Radius,
             move_time_limit: 4.0,
             stay_duration: 0.5,
             max_wheel_speed: 8.0,
@@ -116,6 +135,13 @@ impl GridTaskConfig {
             ));
         }
         Discretiser::new(self.sonar_bounds.clone()).map_err(SimError::from)?;
+        if let (Some(r), GoalRegion::Cell) = (self.goal_radius, self.goal_region) {
+            return Err(SimError::invalid(
+                "goal_radius",
+                r,
+                "applies to goal_region = \"radius\" only (the goal region is the goal cell)",
+            ));
+        }
         Ok(())
     }
 }
@@ -198,6 +224,58 @@ impl GridTask {
     /// The cell of the robot's reference point.
     pub fn cell(&self) -> (usize, usize) {
         self.cells.cell_of(self.pose().position())
+    }
+
+    /// The cell that holds the scene's goal point.
+    pub fn goal_cell(&self) -> (usize, usize) {
+        self.cells.cell_of(self.scene().goal_position())
+    }
+
+    /// The optimal route's length: the least number of moves from the start cell to a cell
+    /// whose centre is at the goal ([`GridTask::is_goal_position`]), on this task's own cell
+    /// graph (docs/design.md §12.1). A move is in the graph when the robot's body, seen as a
+    /// disk of its half-width ([`ROUTE_CLEARANCE`]), can slide from the centre of its cell
+    /// to the centre of the target cell without touching a collider (boundary walls
+    /// included): the straight line the controller drives, with the body's sides clear. A
+    /// move that passes this test may still graze a wall with the body's front or back when
+    /// the robot turns, so the count is a lower bound on what the controller needs, not a
+    /// route it is guaranteed to drive. `None`: no such route.
+    ///
+    /// ```
+    /// use ibsr_sim::{GridTask, GridTaskConfig, Scene};
+    /// let task = GridTask::new(Scene::builtin("maze4x4")?, GridTaskConfig::default())?;
+    /// assert_eq!(task.optimal_moves(), Some(7));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn optimal_moves(&self) -> Option<usize> {
+        let colliders = self.scene().colliders();
+        let (nx, ny) = self.cells.shape();
+        let (si, sj) = self.cells.cell_of(self.scene().start_pose().position());
+        let centre = |c: [usize; 2]| self.cells.centre(c[0], c[1]);
+        ibsr_core::moves::shortest_moves(
+            nx,
+            ny,
+            [si, sj],
+            |c| self.is_goal_position(centre(c)),
+            |c, (dx, dy)| {
+                let to = [(c[0] as i64 + dx) as usize, (c[1] as i64 + dy) as usize];
+                crate::passability::segment_is_clear(
+                    &colliders,
+                    centre(c),
+                    centre(to),
+                    ROUTE_CLEARANCE,
+                )
+            },
+        )
+    }
+
+    /// Whether a robot with its reference point at `p` is at the goal, by the configured
+    /// [`GoalRegion`].
+    pub fn is_goal_position(&self, p: [f64; 2]) -> bool {
+        match self.config.goal_region {
+            GoalRegion::Radius => self.nav.distance_to_goal(p) <= self.nav.goal_radius(),
+            GoalRegion::Cell => self.cells.cell_of(p) == self.goal_cell(),
+        }
     }
 
     /// The current state index.
@@ -311,7 +389,10 @@ impl Env for GridTask {
         }
         let before = self.nav.goal_distance();
         let collision = self.run_move(action);
-        let out = self.nav.finish_step(before, collision);
+        // The radius test stays inside `finish_step` (distance computed once, as before).
+        let in_goal_cell = (self.config.goal_region == GoalRegion::Cell)
+            .then(|| self.is_goal_position(self.pose().position()));
+        let out = self.nav.finish_step(before, collision, in_goal_cell);
         Ok(out.transition(self.state()))
     }
 

@@ -90,6 +90,8 @@ pub(crate) struct Navigation {
     reward: RewardConfig,
     noise: SonarNoise,
     goal_radius: f64,
+    /// Steps with a contact since the last reset (`n_c` of the collision-count reward).
+    contacts: usize,
     rng: Rng,
     sonar: [f64; N_SONARS],
     trajectory: Vec<[f64; 2]>,
@@ -118,6 +120,7 @@ impl Navigation {
             reward,
             noise,
             goal_radius,
+            contacts: 0,
             rng: Rng::new(0),
             sonar: [SONAR_RANGE; N_SONARS],
             trajectory: Vec::new(),
@@ -131,6 +134,7 @@ impl Navigation {
     pub fn reset(&mut self, seed: u64) -> Result<()> {
         self.world = World::new(&self.scene, &self.physics)?;
         self.rng = Rng::new(seed);
+        self.contacts = 0;
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());
         self.sense();
@@ -164,14 +168,22 @@ impl Navigation {
         touched
     }
 
-    /// Ends a step: senses, pays the reward, records the position.
-    pub fn finish_step(&mut self, previous_distance: f64, collision: bool) -> StepOutcome {
+    /// Ends a step: senses, pays the reward, records the position. The step is at the goal
+    /// when `in_goal_region` says so, or (`None`) when the robot is within the goal radius.
+    pub fn finish_step(
+        &mut self,
+        previous_distance: f64,
+        collision: bool,
+        in_goal_region: Option<bool>,
+    ) -> StepOutcome {
         self.sense();
         let distance = self.goal_distance();
-        let at_goal = distance <= self.goal_radius;
-        let reward = self
-            .reward
-            .reward(at_goal, &self.sonar, previous_distance, distance);
+        let at_goal = in_goal_region.unwrap_or(distance <= self.goal_radius);
+        self.contacts += usize::from(collision);
+        let contacts = if collision { self.contacts } else { 0 };
+        let reward =
+            self.reward
+                .reward(at_goal, &self.sonar, contacts, previous_distance, distance);
         self.trajectory.push(self.world.pose().position());
         StepOutcome {
             reward,

@@ -31,6 +31,32 @@ pub(crate) fn distance_to_obstacle(p: [f64; 2], o: &Obstacle) -> f64 {
     ex.hypot(ey)
 }
 
+/// The spacing (m) of the points [`segment_is_clear`] checks along a segment.
+const SEGMENT_SPACING: f64 = 0.01;
+
+/// Whether every point of the segment `a`–`b` is at least `radius` from every one of
+/// `colliders`: the disk of `radius` swept along it touches none. Points at most
+/// [`SEGMENT_SPACING`] apart are checked for a distance of `radius + spacing / 2`, which
+/// bounds the distance of the points between them (distance is 1-Lipschitz), so `true`
+/// holds exactly.
+pub(crate) fn segment_is_clear(
+    colliders: &[Obstacle],
+    a: [f64; 2],
+    b: [f64; 2],
+    radius: f64,
+) -> bool {
+    let n = ((a[0] - b[0]).hypot(a[1] - b[1]) / SEGMENT_SPACING)
+        .ceil()
+        .max(1.0) as usize;
+    let spacing = (a[0] - b[0]).hypot(a[1] - b[1]) / n as f64;
+    let need = radius + spacing / 2.0;
+    (0..=n).all(|k| {
+        let t = k as f64 / n as f64;
+        let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        colliders.iter().all(|o| distance_to_obstacle(p, o) >= need)
+    })
+}
+
 /// The lattice spacing used for `scene` (see [`LATTICE_SPACING`] and [`MAX_NODES`]).
 pub fn lattice_spacing(scene: &Scene) -> f64 {
     LATTICE_SPACING.max((scene.width() * scene.height() / MAX_NODES as f64).sqrt())

@@ -25,6 +25,22 @@ pub enum RewardKind {
     Shaped,
 }
 
+/// What `n_c` of Eq. 6 counts: the paper's symbol for "the number of obstacles too close"
+/// is read two ways (docs/design.md §12.1). Either way `n_c = 1` costs `−0.2R` and `n_c > 1`
+/// costs `−R`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PenaltyCount {
+    /// The number of sonars reading closer than the safe distance `d` at the end of the
+    /// step (no contact needed).
+    #[default]
+    Sonars,
+    /// The text's collision count: a step with a contact counts the contacts since the
+    /// task's last reset, this one included, so the first contact costs `−0.2R` and every
+    /// later one `−R`; a step without contact costs nothing, however close the sonars read.
+    Collisions,
+}
+
 /// Reward parameters. `Default` = the paper's values.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -38,6 +54,8 @@ pub struct RewardConfig {
     pub safe_distance: f64,
     /// Shaped reward only: the change of distance to the goal (m) that counts as progress.
     pub progress_threshold: f64,
+    /// What `n_c` counts.
+    pub penalty_count: PenaltyCount,
 }
 
 impl Default for RewardConfig {
@@ -47,6 +65,7 @@ impl Default for RewardConfig {
             goal_reward: 10.0,
             safe_distance: 0.2,
             progress_threshold: 0.07,
+            penalty_count: PenaltyCount::Sonars,
         }
     }
 }
@@ -67,12 +86,25 @@ impl RewardConfig {
     }
 
     /// The reward of a step that ended with the given sonar `readings`, at `distance` from
-    /// the goal after being at `previous_distance`, `at_goal` telling whether it is inside
-    /// the goal radius.
+    /// the goal after being at `previous_distance`, `at_goal` telling whether it is in the
+    /// goal region. `contacts` is the number of steps with a contact since the task's last
+    /// reset, this step included, when this step had a contact, and 0 when it had none (read
+    /// by [`PenaltyCount::Collisions`] only).
+    ///
+    /// ```
+    /// use ibsr_sim::{PenaltyCount, RewardConfig};
+    /// let clear = [5.0; 16];
+    /// let text = RewardConfig { penalty_count: PenaltyCount::Collisions, ..RewardConfig::default() };
+    /// assert_eq!(text.reward(false, &clear, 1, 2.0, 2.0), -2.0); // the first contact
+    /// assert_eq!(text.reward(false, &clear, 2, 2.0, 2.0), -10.0); // any later one
+    /// assert_eq!(text.reward(false, &[0.1; 16], 0, 2.0, 2.0), 0.0); // close, no contact
+    /// assert_eq!(RewardConfig::default().reward(false, &[0.1; 16], 0, 2.0, 2.0), -10.0);
+    /// ```
     pub fn reward(
         &self,
         at_goal: bool,
         readings: &[f64],
+        contacts: usize,
         previous_distance: f64,
         distance: f64,
     ) -> f64 {
@@ -80,9 +112,13 @@ impl RewardConfig {
         if at_goal {
             return r;
         }
-        // Both schemes pay Eq. 6's sensor penalties; they differ only in what a step with
-        // every sensor clear is worth.
-        match count_within(readings, self.safe_distance) {
+        let n_c = match self.penalty_count {
+            PenaltyCount::Sonars => count_within(readings, self.safe_distance),
+            PenaltyCount::Collisions => contacts,
+        };
+        // Both schemes pay Eq. 6's penalties; they differ only in what a step without one
+        // is worth.
+        match n_c {
             0 => {}
             1 => return -0.2 * r,
             _ => return -r,

@@ -162,6 +162,32 @@ impl AnyTask {
         }
     }
 
+    /// The optimal route's length, in moves, on the task's own cell graph
+    /// ([`GridTask::optimal_moves`], [`GridWorld::optimal_moves`]); `Ok(None)` when the goal
+    /// cannot be reached. The wheels task has no cell moves: an
+    /// [`crate::SimError::InvalidParameter`] naming the task.
+    ///
+    /// ```
+    /// use ibsr_sim::{Scene, TaskKind, TaskSpec};
+    /// let maze = Scene::builtin("maze4x4")?;
+    /// let grid = TaskSpec::new(TaskKind::Grid, maze.clone(), None).build()?;
+    /// assert_eq!(grid.optimal_moves()?, Some(7));
+    /// let wheels = TaskSpec::new(TaskKind::Wheels, maze, None).build()?;
+    /// assert!(wheels.optimal_moves().is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn optimal_moves(&self) -> crate::error::Result<Option<usize>> {
+        match self {
+            AnyTask::Grid(t) => Ok(t.optimal_moves()),
+            AnyTask::GridWorld { world, .. } => Ok(world.optimal_moves()),
+            AnyTask::Wheels(_) => Err(crate::SimError::invalid(
+                "task",
+                "\"wheels\"",
+                "has no cell moves, so no optimal route (the grid and gridworld tasks have)",
+            )),
+        }
+    }
+
     /// The task's complete configuration as a JSON-like value (`None` for the grid world,
     /// which has none).
     pub fn config(&self) -> Option<serde_json::Value> {

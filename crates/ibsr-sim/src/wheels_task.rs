@@ -225,7 +225,7 @@ impl Env for WheelsTask {
             .round()
             .max(1.0) as usize;
         let collision = self.nav.drive(n, |_, _, _| Some(wheels));
-        let out = self.nav.finish_step(before, collision);
+        let out = self.nav.finish_step(before, collision, None);
         Ok(out.transition(self.state()))
     }
 

@@ -240,22 +240,22 @@ fn paper_and_shaped_rewards() {
         (10.0, 0.2, RewardKind::Paper)
     );
     let mut s = [1.0; 16];
-    assert_eq!(paper.reward(false, &s, 2.0, 2.0), 0.0);
+    assert_eq!(paper.reward(false, &s, 0, 2.0, 2.0), 0.0);
     s[3] = 0.1;
-    assert_eq!(paper.reward(false, &s, 2.0, 2.0), -2.0);
+    assert_eq!(paper.reward(false, &s, 0, 2.0, 2.0), -2.0);
     s[9] = 0.15;
-    assert_eq!(paper.reward(false, &s, 2.0, 2.0), -10.0);
-    assert_eq!(paper.reward(true, &s, 2.0, 2.0), 10.0);
+    assert_eq!(paper.reward(false, &s, 0, 2.0, 2.0), -10.0);
+    assert_eq!(paper.reward(true, &s, 0, 2.0, 2.0), 10.0);
     let shaped = RewardConfig {
         kind: RewardKind::Shaped,
         ..RewardConfig::default()
     };
     let clear = [1.0; 16];
-    assert_eq!(shaped.reward(false, &clear, 2.0, 1.9), 3.0); // round(1 + 4/1.9) = 3
-    assert_eq!(shaped.reward(false, &clear, 1.0, 0.5), 5.0); // 9, capped at 5
-    assert_eq!(shaped.reward(false, &clear, 2.0, 2.1), -1.0);
-    assert_eq!(shaped.reward(false, &clear, 2.0, 2.05), -0.1);
-    assert_eq!(shaped.reward(true, &clear, 2.0, 0.1), 10.0);
+    assert_eq!(shaped.reward(false, &clear, 0, 2.0, 1.9), 3.0); // round(1 + 4/1.9) = 3
+    assert_eq!(shaped.reward(false, &clear, 0, 1.0, 0.5), 5.0); // 9, capped at 5
+    assert_eq!(shaped.reward(false, &clear, 0, 2.0, 2.1), -1.0);
+    assert_eq!(shaped.reward(false, &clear, 0, 2.0, 2.05), -0.1);
+    assert_eq!(shaped.reward(true, &clear, 0, 2.0, 0.1), 10.0);
 }
 
 /// Regression: the shaped reward dropped the collision penalties. The reference framework
@@ -273,16 +273,16 @@ fn issue_shaped_reward_ignored_collisions() {
     two[12] = 0.05;
     for (before, after) in [(2.0, 1.0), (2.0, 3.0), (2.0, 2.0)] {
         // Approaching, retreating or standing: the sensors decide first.
-        assert_eq!(shaped.reward(false, &one, before, after), -2.0);
-        assert_eq!(shaped.reward(false, &two, before, after), -10.0);
-        assert_eq!(shaped.reward(true, &two, before, after), 10.0);
+        assert_eq!(shaped.reward(false, &one, 0, before, after), -2.0);
+        assert_eq!(shaped.reward(false, &two, 0, before, after), -10.0);
+        assert_eq!(shaped.reward(true, &two, 0, before, after), 10.0);
     }
     let r20 = RewardConfig {
         goal_reward: 20.0,
         ..shaped
     };
-    assert_eq!(r20.reward(false, &one, 2.0, 1.0), -4.0);
-    assert_eq!(r20.reward(false, &two, 2.0, 1.0), -20.0);
+    assert_eq!(r20.reward(false, &one, 0, 2.0, 1.0), -4.0);
+    assert_eq!(r20.reward(false, &two, 0, 2.0, 1.0), -20.0);
 }
 
 #[test]

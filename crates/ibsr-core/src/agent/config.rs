@@ -156,14 +156,19 @@ struct WireConfig {
     t_max: f64,
     t_min: f64,
     epsilon: f64,
-    /// Absent in configurations saved before the option existed: the bias was always on.
-    #[serde(default = "default_q_bias")]
+    /// Written only when off, so that configurations and saved agents from before the option
+    /// existed (the bias always on) read and write back byte for byte.
+    #[serde(default = "default_q_bias", skip_serializing_if = "is_on")]
     q_bias: bool,
     bias_naive_max_size: usize,
 }
 
 fn default_q_bias() -> bool {
     true
+}
+
+fn is_on(flag: &bool) -> bool {
+    *flag
 }
 
 /// The defaults of every selector parameter (what a preset has for the selectors it does
