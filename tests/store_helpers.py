@@ -15,6 +15,17 @@ from ibsr.experiment import ReproduceArgs, RunStore
 HAS_PYARROW = importlib.util.find_spec("pyarrow") is not None
 
 
+#: The time fields of a run record (CPU time of the run's thread, then wall time), seconds.
+RUN_TIME_KEYS = (
+    "cpu_learner_s",
+    "cpu_env_s",
+    "cpu_total_s",
+    "wall_learner_s",
+    "wall_env_s",
+    "wall_total_s",
+)
+
+
 def export_files(*names: str) -> set[str]:
     """The files of an experiment whose own files are ``names``: with the Parquet twin of
     each ``.csv`` name exactly when pyarrow is importable."""

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from agent_helpers import step_by_step
 from conftest import MAZE
+from store_helpers import RUN_TIME_KEYS
 
 import ibsr
 
@@ -170,14 +171,7 @@ def test_train_returns_documented_arrays(grid_task):
     assert reached.all(), "TOSL-iBSR must find the goal of this small maze"
     # Every trajectory starts at the start cell's centre (0.25, 0.25).
     np.testing.assert_allclose(run["trajectory"][:, 0], 0.25)
-    for key in [
-        "cpu_learner_s",
-        "cpu_env_s",
-        "cpu_total_s",
-        "wall_learner_s",
-        "wall_env_s",
-        "wall_total_s",
-    ]:
+    for key in RUN_TIME_KEYS:
         assert run[key] >= 0.0
     assert run["steps"] > 0
 

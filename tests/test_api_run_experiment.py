@@ -6,6 +6,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from store_helpers import RUN_TIME_KEYS
 
 import ibsr
 
@@ -23,14 +24,7 @@ def test_records_have_the_documented_shapes():
             assert run[key].shape == (3,), key
         assert run["reached_goal"].dtype == np.bool_
         assert run["first_goal_step"].dtype == np.int64
-        for key in [
-            "cpu_learner_s",
-            "cpu_env_s",
-            "cpu_total_s",
-            "wall_learner_s",
-            "wall_env_s",
-            "wall_total_s",
-        ]:
+        for key in RUN_TIME_KEYS:
             assert isinstance(run[key], float) and run[key] >= 0.0
         assert run["cpu_total_s"] >= run["cpu_learner_s"]
         assert run["wall_total_s"] >= run["wall_learner_s"]

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from store_helpers import export_files, same_files, tiny_args, unit_results
+from store_helpers import RUN_TIME_KEYS, export_files, same_files, tiny_args, unit_results
 
 import ibsr
 from ibsr import _core, experiment
@@ -52,8 +52,7 @@ def test_a_stored_run_decodes_to_exactly_the_native_record(trajectory):
                  "path_length", "traps"):  # fmt: skip
         np.testing.assert_array_equal(decoded[name], record[name], err_msg=name)
         assert np.asarray(decoded[name]).dtype.kind == np.asarray(record[name]).dtype.kind
-    times = ("cpu_learner_s", "cpu_env_s", "cpu_total_s", "wall_learner_s", "wall_env_s")
-    for name in ("seed", "steps", *times, "wall_total_s"):
+    for name in ("seed", "steps", *RUN_TIME_KEYS):
         assert decoded[name] == record[name], name
     if trajectory:
         # Only the last episode is kept: the figure draws it.
