@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from agent_helpers import step_by_step
 from conftest import MAZE
+from store_helpers import RUN_TIME_KEYS
 
 import ibsr
 
@@ -13,7 +14,8 @@ PRESETS = ["q-sr", "tosl-qbiassr", "tosl-ibsr"]
 
 
 def test_presets_and_their_defaults():
-    assert ibsr.Agent.presets() == PRESETS
+    # The paper's three first, then the readings and controls (tests/test_controls.py).
+    assert ibsr.Agent.presets()[:3] == PRESETS
     for name in PRESETS:
         config = ibsr.Agent.preset_config(name)
         assert config["name"] == name
@@ -169,7 +171,7 @@ def test_train_returns_documented_arrays(grid_task):
     assert reached.all(), "TOSL-iBSR must find the goal of this small maze"
     # Every trajectory starts at the start cell's centre (0.25, 0.25).
     np.testing.assert_allclose(run["trajectory"][:, 0], 0.25)
-    for key in ["cpu_learner_s", "cpu_env_s", "cpu_total_s"]:
+    for key in RUN_TIME_KEYS:
         assert run[key] >= 0.0
     assert run["steps"] > 0
 

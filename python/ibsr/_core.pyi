@@ -176,7 +176,22 @@ class TrueOnlineSarsa:
 def boltzmann(z: _ArrayLike, temperature: float) -> _FloatArray:
     """Boltzmann (softmax) probabilities of scores ``z`` at ``temperature`` (0: greedy)."""
 
-_AgentName: TypeAlias = Literal["q-sr", "tosl-qbiassr", "tosl-ibsr"] | str
+_AgentName: TypeAlias = (
+    Literal[
+        "q-sr",
+        "tosl-qbiassr",
+        "tosl-ibsr",
+        "tosl-ibsr-paper",
+        "tosl-ibsr-signfix",
+        "tosl-ibsr-alpha0",
+        "tosl-ibsr-alpha0-argmax",
+        "q-ibsr",
+        "tosl-sr",
+        "tosl-ibsr-noqbias",
+        "tosl-ibsr-noanneal",
+    ]
+    | str
+)
 _RunDict: TypeAlias = dict[str, Any]
 
 @final
@@ -369,6 +384,9 @@ class Task:
     def reset(self, seed: int) -> int: ...
     def step(self, action: int) -> tuple[int, float, bool, bool, bool]: ...
     def heuristic(self) -> _FloatArray: ...
+    def optimal_moves(self) -> int | None:
+        """The least number of moves from the start to the goal on the task's own cell graph
+        (None: unreachable); the wheels task raises ``InvalidParameterError``."""
     @property
     def position(self) -> tuple[float, float]: ...
     @property
@@ -462,12 +480,15 @@ def run_experiment(
     record_trajectory: bool = True,
     progress: Callable[[int], object] | None = None,
     first_run: int = 0,
+    latch_steps: int = 5,
     cancel: CancelToken | None = None,
 ) -> list[_RunDict]:
     """Independent seeded runs in parallel in Rust (GIL released); one dict per run.
 
     Run i uses seeds derived from (``seed``, i); ``first_run = k`` runs runs k..k + n_runs
-    of the batch, each with its own seeds (a chunk of a longer study).
+    of the batch, each with its own seeds (a chunk of a longer study). The ``"latch"`` goal
+    mode stops after more than ``latch_steps`` consecutive goal steps (5: the reference
+    framework; 0: at the first arrival).
 
     Keys of each dict: ``rewards``, ``average_reward`` (episodes, steps) float64;
     ``reached_goal`` (episodes,) bool; ``first_goal_step`` (episodes,) int64 (-1: never);
@@ -477,5 +498,7 @@ def run_experiment(
     ``pose_source`` is not ``truth``;
     ``trajectory`` (episodes, steps + 1, 2) float64 when recorded (row k: the position after
     k steps; back at the start after a restart); ``cpu_learner_s``,
-    ``cpu_env_s``, ``cpu_total_s`` float; ``steps`` int; ``seed`` int; ``agent`` str.
+    ``cpu_env_s``, ``cpu_total_s`` float (CPU time of the run's thread, s) and
+    ``wall_learner_s``, ``wall_env_s``, ``wall_total_s`` float (wall time, s); ``steps`` int;
+    ``seed`` int; ``agent`` str.
     """

@@ -64,11 +64,13 @@ use crate::scene::scene_from_py;
 /// seeds.
 ///
 /// Each run has ``episodes`` episodes of ``steps`` steps (``goal_mode`` ``"latch"``,
-/// ``"restart"`` or ``"continue"``); ``n_runs`` is at most 2^20. ``progress(finished)`` is
-/// called on the calling thread each time a run finishes; an exception it raises is re-raised
-/// after the runs. Ctrl-C (a signal seen within 0.1 s on the main thread) stops the runs at
-/// their next step and raises ``KeyboardInterrupt``; setting ``cancel`` (a ``CancelToken``)
-/// stops them likewise and raises ``CancelledError``. Either way no record is returned.
+/// ``"restart"`` or ``"continue"``; the latch closes after more than ``latch_steps``
+/// consecutive steps at the goal: 5 is the reference framework's, 0 the first arrival);
+/// ``n_runs`` is at most 2^20. ``progress(finished)`` is called on the calling thread each
+/// time a run finishes; an exception it raises is re-raised after the runs. Ctrl-C (a signal
+/// seen within 0.1 s on the main thread) stops the runs at their next step and raises
+/// ``KeyboardInterrupt``; setting ``cancel`` (a ``CancelToken``) stops them likewise and
+/// raises ``CancelledError``. Either way no record is returned.
 ///
 /// Returns one dict per run, in run order: ``rewards`` and ``average_reward`` (episodes,
 /// steps) float64 (the running mean of reward from step 0 of each episode);
@@ -77,15 +79,17 @@ use crate::scene::scene_from_py;
 /// ``path_length``, ``total_reward``, ``final_average_reward`` (episodes,) float64;
 /// ``trajectory`` (episodes, steps + 1, 2) float64 if ``record_trajectory`` (positions in
 /// metres; a latched episode repeats its last position); ``cpu_learner_s``, ``cpu_env_s``,
-/// ``cpu_total_s`` (float seconds, totals of the run); ``steps`` (int, simulated steps);
+/// ``cpu_total_s`` (float seconds of CPU time of the run's thread, totals of the run) and
+/// ``wall_learner_s``, ``wall_env_s``, ``wall_total_s`` (the same in wall-clock time);
+/// ``steps`` (int, simulated steps);
 /// ``seed`` (int); ``agent`` (str).
 #[pyfunction]
 #[pyo3(signature = (
     scene, task, agent, agent_params = None, *, n_runs, seed, episodes = Int::Value(6), steps = Int::Value(3600),
     goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
-    progress = None, first_run = Int::Value(0), cancel = None
+    progress = None, first_run = Int::Value(0), latch_steps = Int::Value(5), cancel = None
 ),
-text_signature = "(scene, task, agent, agent_params=None, *, n_runs, seed, episodes=6, steps=3600, goal_mode='latch', task_params=None, threads=None, record_trajectory=True, progress=None, first_run=0, cancel=None)"
+text_signature = "(scene, task, agent, agent_params=None, *, n_runs, seed, episodes=6, steps=3600, goal_mode='latch', task_params=None, threads=None, record_trajectory=True, progress=None, first_run=0, latch_steps=5, cancel=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment<'py>(
@@ -104,6 +108,7 @@ pub fn run_experiment<'py>(
     record_trajectory: bool,
     progress: Option<Py<PyAny>>,
     first_run: Int,
+    latch_steps: Int,
     cancel: Option<&Bound<'py, PyCancelToken>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let n_runs = bounded_count("n_runs", &n_runs, MAX_RUNS)?;
@@ -120,7 +125,7 @@ pub fn run_experiment<'py>(
         &episodes,
         &steps,
         goal_mode,
-        &Int::Value(5),
+        &latch_steps,
         record_trajectory,
         true,
     )?;

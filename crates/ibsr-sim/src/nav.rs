@@ -107,6 +107,8 @@ pub(crate) struct Navigation {
     noise: SonarNoise,
     goal_radius: f64,
     localiser: Option<Localiser>,
+    /// Steps with a contact since the last reset (`n_c` of the collision-count reward).
+    contacts: usize,
     rng: Rng,
     sonar: [f64; N_SONARS],
     trajectory: Vec<[f64; 2]>,
@@ -142,6 +144,7 @@ impl Navigation {
             noise,
             goal_radius,
             localiser,
+            contacts: 0,
             rng: Rng::new(0),
             sonar: [SONAR_RANGE; N_SONARS],
             trajectory: Vec::new(),
@@ -163,6 +166,7 @@ impl Navigation {
     /// trajectory, senses.
     fn start_episode(&mut self, seed: u64) {
         self.rng = Rng::new(seed);
+        self.contacts = 0;
         self.trajectory.clear();
         self.trajectory.push(self.world.pose().position());
         self.sense();
@@ -209,23 +213,28 @@ impl Navigation {
     }
 
     /// Ends a step: senses, updates the pose estimate, pays the reward (the goal test on the
-    /// true pose, the shaped reward's progress from `previous_estimated_distance`, the
-    /// estimated distance to the goal before the step, to the estimated distance after it),
-    /// records the position.
+    /// true pose: at the goal when `in_goal_region` says so, or (`None`) when the robot is
+    /// within the goal radius; the shaped reward's progress from
+    /// `previous_estimated_distance`, the estimated distance to the goal before the step, to
+    /// the estimated distance after it), records the position.
     pub fn finish_step(
         &mut self,
         previous_estimated_distance: f64,
         collision: bool,
+        in_goal_region: Option<bool>,
     ) -> StepOutcome {
         self.sense();
         let truth = self.world.pose();
         if let Some(localiser) = &mut self.localiser {
             localiser.advance(truth, &self.sonar);
         }
-        let at_goal = self.goal_distance() <= self.goal_radius;
+        let at_goal = in_goal_region.unwrap_or(self.goal_distance() <= self.goal_radius);
+        self.contacts += usize::from(collision);
+        let contacts = if collision { self.contacts } else { 0 };
         let reward = self.reward.reward(
             at_goal,
             &self.sonar,
+            contacts,
             previous_estimated_distance,
             self.estimated_goal_distance(),
         );

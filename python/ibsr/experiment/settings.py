@@ -72,6 +72,10 @@ _RAY_ADDRESS_HELP = (
     "the Ray cluster to run on (auto: the one started with `ray start` here; default: a new "
     "local one)"
 )
+_LATCH_HELP = (
+    "the latch closes after more than this many consecutive steps at the goal "
+    "(5: the reference framework; 0: at the first arrival, as the paper's text reads)"
+)
 _CHUNK_HELP = "runs per task: each chunk is run, and stored, as one piece of work"
 _TASK_PARAM_HELP = (
     "override a field of the task configuration, NAME=VALUE, dots for nested fields "
@@ -115,10 +119,14 @@ class ReproduceArgs:
             choices=GOAL_MODES,
         ),
     )
+    latch_steps: int = field(default=5, metadata=_help(_LATCH_HELP))
     scenes: tuple[str, ...] = field(
         default=PAPER_SCENES, metadata=_help("scenes (builtin names or scene TOML files)")
     )
-    learners: tuple[str, ...] = field(default=PAPER_LEARNERS, metadata=_help("learners to compare"))
+    learners: tuple[str, ...] = field(
+        default=PAPER_LEARNERS,
+        metadata=_help("learners to compare (the presets of ibsr.Agent.presets())"),
+    )
     quick: bool = field(
         default=False,
         metadata=_help(f"a run of a few seconds: {_QUICK_HELP}"),
@@ -175,6 +183,7 @@ class SweepArgs:
     goal_mode: str = field(
         default="latch", metadata=_help("latch, restart or continue", choices=GOAL_MODES)
     )
+    latch_steps: int = field(default=5, metadata=_help(_LATCH_HELP))
     scenes: tuple[str, ...] = field(default=PAPER_SCENES, metadata=_help("scenes"))
     quick: bool = field(default=False, metadata=_help(f"a few seconds: {_QUICK_HELP}"))
     out: str | None = field(
@@ -266,6 +275,10 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
             f"invalid parameters `--episodes` x `--steps` = {args.episodes} x {args.steps}: "
             f"a run's records must hold at most {MAX_STEPS_PER_RUN} steps"
         )
+    if isinstance(args.latch_steps, bool) or not isinstance(args.latch_steps, int):
+        raise ibsr.InvalidTypeError(f"--latch-steps must be an integer, got {args.latch_steps!r}")
+    if args.latch_steps < 0:
+        raise ibsr.InvalidParameterError(f"--latch-steps must be at least 0, got {args.latch_steps}")
     if not args.scenes:
         raise ibsr.InvalidParameterError("--scenes needs at least one scene")
     if args.backend not in BACKENDS:
