@@ -15,6 +15,8 @@
 //! - [`Env`], [`train()`], [`run_many`]: the task interface, the training loop of the paper's
 //!   protocol (goal latch, restart), and independent seeded runs in parallel.
 //! - [`evaluate()`]: episodes of a trained agent without learning.
+//! - [`files`]: atomic file replacement and bounded reads of regular files (no hang on a
+//!   FIFO or device), shared with ibsr-sim.
 //! - [`gridworld::GridWorld`]: a small grid task for tests and quick experiments, with the
 //!   9 [`moves`] that ibsr-sim's grid task shares.
 //!
@@ -55,6 +57,7 @@ pub mod agent;
 pub mod env;
 pub mod error;
 pub mod evaluate;
+pub mod files;
 pub mod gridworld;
 pub mod learner;
 pub mod moves;

@@ -19,19 +19,26 @@
 //! Everything that influences later behaviour is stored, so a loaded agent continues exactly
 //! as the saved one would have, even mid-episode.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::agent::{Agent, AgentConfig, SelectorState, Temperature};
 use crate::error::{Error, Result};
+use crate::files;
 use crate::learner::Learner;
 use crate::rng::Rng;
-use crate::space::StateSpace;
+use crate::space::{MAX_TABLE_ENTRIES, StateSpace};
 
 /// The first 8 bytes of a saved agent.
 pub const MAGIC: &[u8; 8] = b"IBSRAGNT";
 /// The version of the format this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
+/// The largest agent file [`Agent::load`] reads and [`Agent::save`] writes: room for 32
+/// bytes per entry of a [`MAX_TABLE_ENTRIES`] table (8 for its Q value, 16 for a trace,
+/// 8 for Q-bias marginal sums), plus 1 MiB for the configuration and the small sections.
+/// Only an agent of a near-maximal table with marginal sums for several inputs comes
+/// close; bounding the read keeps a file that never ends (or a huge foreign file) from
+/// filling memory.
+pub const MAX_FILE_BYTES: u64 = 32 * MAX_TABLE_ENTRIES as u64 + (1 << 20);
 
 /// 64-bit FNV-1a: detects truncation, bit flips and edits of the file.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -315,43 +322,29 @@ impl Agent {
         Ok(agent)
     }
 
-    /// Writes the agent to `path` atomically: the bytes go to a temporary file in the same
-    /// directory, which is synced and then renamed over `path`, so `path` never holds a
-    /// partial agent.
+    /// Writes the agent to `path` atomically with [`files::write_atomic`]: the bytes go to
+    /// a uniquely named temporary file in the same directory (`.NAME.XXXXXXXX.tmp`, see
+    /// [`files::TEMP_SUFFIX`]), which is synced and renamed over `path`, so `path` never
+    /// holds a partial agent, even when several threads or processes save to it at once.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let io = |e: std::io::Error| Error::Io {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        };
-        let name = path.file_name().ok_or_else(|| Error::Io {
-            path: path.display().to_string(),
-            reason: "not a file name".into(),
-        })?;
-        let tmp = path.with_file_name(format!(
-            ".{}.tmp-{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
-        let result = (|| {
-            let mut file = std::fs::File::create(&tmp)?;
-            file.write_all(&self.to_bytes())?;
-            file.sync_all()?;
-            std::fs::rename(&tmp, path)
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
+        let bytes = self.to_bytes();
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(Error::invalid(
+                "agent size in bytes",
+                bytes.len(),
+                "must not exceed persist::MAX_FILE_BYTES (Agent::load would refuse the file)",
+            ));
         }
-        result.map_err(io)
+        files::write_atomic(path, |w| w.write_all(&bytes))?;
+        Ok(())
     }
 
-    /// Reads an agent saved by [`Agent::save`].
+    /// Reads an agent saved by [`Agent::save`]. Anything but a regular file (a FIFO, a
+    /// device, a directory) is an [`Error::Io`] at once, without blocking, and at most
+    /// [`MAX_FILE_BYTES`] are read.
     pub fn load(path: impl AsRef<Path>) -> Result<Agent> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
+        let bytes = files::read_regular_file(path, MAX_FILE_BYTES)?;
         Agent::from_bytes(&bytes).map_err(|e| match e {
             Error::InvalidFile { what } => Error::InvalidFile {
                 what: format!("{}: {what}", path.display()),

@@ -4,6 +4,7 @@
 mod common;
 
 use common::step;
+use ibsr_core::files::TEMP_SUFFIX;
 use ibsr_core::gridworld::GridWorld;
 use ibsr_core::persist::{FORMAT_VERSION, MAGIC};
 use ibsr_core::train::{GoalMode, TrainConfig, train};
@@ -91,13 +92,12 @@ fn save_load_continues_identically() {
             agent.to_bytes()
         );
         let dir = path.parent().unwrap();
-        assert!(
-            std::fs::read_dir(dir).unwrap().all(|e| !e
-                .unwrap()
+        assert!(std::fs::read_dir(dir).unwrap().all(|e| {
+            !e.unwrap()
                 .file_name()
                 .to_string_lossy()
-                .contains(".tmp-"))
-        );
+                .ends_with(TEMP_SUFFIX)
+        }));
     }
 }
 
@@ -225,4 +225,88 @@ fn files_of_the_flat_configuration_release_load_unchanged() {
         assert_eq!(agent.state_space().sizes(), &[3, 2]);
         assert_eq!(agent.to_bytes(), bytes, "{name}: saved back differently");
     }
+}
+
+/// Threads saving different agents to one path: every save succeeds, and the file always
+/// loads as one of the agents, whole (the old per-process temporary name made threads share
+/// one temporary file, so saves failed and mixed files replaced good ones).
+#[test]
+fn concurrent_saves_of_agents_to_one_path() {
+    let agents: Vec<Agent> = [
+        AgentConfig::q_sr(),
+        AgentConfig::tosl_qbiassr(),
+        AgentConfig::tosl_ibsr(),
+        AgentConfig::tosl_ibsr(),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, c)| {
+        let env = GridWorld::parse(GRID).unwrap();
+        // Distinct seeds: distinct RNG states, so no two agents are equal.
+        Agent::new(c, env.state_space(), 9, 100 + i as u64).unwrap()
+    })
+    .collect();
+    // A directory of its own: other tests check theirs for leftover temporaries.
+    let dir = temp_path("concurrent");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("concurrent.agent");
+    std::thread::scope(|scope| {
+        for agent in &agents {
+            let path = &path;
+            scope.spawn(move || {
+                for _ in 0..25 {
+                    agent.save(path).unwrap();
+                }
+            });
+        }
+        let (path, agents) = (&path, &agents);
+        scope.spawn(move || {
+            for _ in 0..100 {
+                if let Ok(loaded) = Agent::load(path) {
+                    assert!(agents.contains(&loaded), "a reader saw a mixed file");
+                }
+            }
+        });
+    });
+    let loaded = Agent::load(&path).unwrap();
+    assert!(agents.contains(&loaded));
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["concurrent.agent"]);
+}
+
+/// What is not a regular file is an I/O error naming the path at once: no hang on a FIFO,
+/// no endless read of `/dev/zero`, no attempt to read a directory.
+#[cfg(unix)]
+#[test]
+fn loading_what_is_not_a_regular_file_fails_at_once() {
+    let dir = temp_path("not-regular");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = temp_path("agent.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    let c_path = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path; mkfifo only creates a directory entry.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
+    let paths = [dir.clone(), fifo.clone(), "/dev/zero".into()];
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for p in paths {
+            tx.send((p.clone(), Agent::load(&p).map(|_| ()))).unwrap();
+        }
+    });
+    for _ in 0..3 {
+        let (p, result) = rx
+            .recv_timeout(std::time::Duration::from_secs(10))
+            .expect("Agent::load blocked");
+        match result {
+            Err(Error::Io { path, reason }) => {
+                assert_eq!(path, p.display().to_string());
+                assert!(reason.contains("not a regular file"), "{reason}");
+            }
+            other => panic!("{}: {other:?}", p.display()),
+        }
+    }
+    std::fs::remove_file(&fifo).unwrap();
 }
