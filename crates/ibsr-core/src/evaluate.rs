@@ -10,7 +10,7 @@ use crate::env::Env;
 use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::select::argmax_random_ties;
-use crate::train::check_env_fits;
+use crate::train::{check_env_fits, check_recorded_steps};
 
 /// Which policy an evaluation follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,7 +59,8 @@ pub struct Episode {
 /// the agent is left unchanged (a copy acts). Episode `e` resets the environment with the
 /// first output of [`Rng::derive`]`(seed, e)`, like [`crate::train()`]; an episode ends at
 /// the goal (`terminated`), when the environment truncates it, or after `steps` steps.
-/// [`Policy::Greedy`] breaks ties with its own stream, derived from `seed`.
+/// [`Policy::Greedy`] breaks ties with its own stream, derived from `seed`. `episodes` and
+/// `steps` must be at least 1 and their product at most [`crate::train::MAX_RECORDED_STEPS`].
 ///
 /// ```
 /// use ibsr_core::evaluate::{Policy, evaluate};
@@ -80,12 +81,20 @@ pub fn evaluate<E: Env + ?Sized>(
     seed: u64,
     policy: Policy,
 ) -> Result<Vec<Episode>> {
+    if episodes == 0 {
+        return Err(Error::invalid("episodes", 0, "must be at least 1"));
+    }
+    if steps == 0 {
+        return Err(Error::invalid("steps", 0, "must be at least 1"));
+    }
+    check_recorded_steps("episodes × steps", episodes, steps)?;
     check_env_fits(env, agent)?;
     let mut agent = agent.clone();
     let n_actions = agent.n_actions();
     let mut heuristic = vec![0.0; n_actions];
     let mut tie_rng = Rng::derive(seed, u64::MAX);
-    let mut out = Vec::with_capacity(episodes);
+    // Grows as episodes finish (an episode that reaches the goal early records less).
+    let mut out = Vec::new();
     for e in 0..episodes {
         let mut state = agent
             .state_space()

@@ -12,6 +12,33 @@ use crate::error::{Error, Result};
 use crate::learner::Step;
 use crate::rng::Rng;
 
+/// The most steps one run or one evaluation records: `episodes × steps_per_episode` of
+/// [`TrainConfig`] (a run keeps two `f64` per step, 4 GiB at the limit) and `episodes × steps`
+/// of [`crate::evaluate()`] (one position per step). Checked before anything is allocated.
+pub const MAX_RECORDED_STEPS: usize = 1 << 28;
+
+/// The most runs one call of [`run_many`] or [`run_range_with_progress`] makes (each run
+/// returns a record; a billion of them would not fit in memory).
+pub const MAX_RUNS: usize = 1 << 20;
+
+/// The most steps one batch of runs records, over all its runs: `n_runs × episodes ×
+/// steps_per_episode` (16 GiB of records at the limit).
+pub const MAX_BATCH_RECORDED_STEPS: usize = 1 << 30;
+
+/// `Ok(a × b)` if it is at most [`MAX_RECORDED_STEPS`], else [`Error::InvalidParameter`]
+/// naming `name` (the product, as the user spells it) and the limit.
+pub(crate) fn check_recorded_steps(name: &'static str, a: usize, b: usize) -> Result<usize> {
+    a.checked_mul(b)
+        .filter(|&n| n <= MAX_RECORDED_STEPS)
+        .ok_or_else(|| {
+            Error::invalid(
+                name,
+                format!("{a} × {b}"),
+                "must not exceed 268435456 = 2^28 recorded steps (train::MAX_RECORDED_STEPS)",
+            )
+        })
+}
+
 /// What happens when the goal is reached (`Transition::terminated`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -115,16 +142,11 @@ impl TrainConfig {
         if self.steps_per_episode == 0 {
             return Err(Error::invalid("steps_per_episode", 0, "must be at least 1"));
         }
-        self.episodes
-            .checked_mul(self.steps_per_episode)
-            .filter(|&n| n <= crate::space::MAX_TABLE_ENTRIES)
-            .ok_or_else(|| {
-                Error::invalid(
-                    "steps_per_episode",
-                    self.steps_per_episode,
-                    "episodes × steps_per_episode is too large to record",
-                )
-            })?;
+        check_recorded_steps(
+            "episodes × steps_per_episode",
+            self.episodes,
+            self.steps_per_episode,
+        )?;
         Ok(())
     }
 
@@ -338,9 +360,11 @@ pub fn train<E: Env + ?Sized>(
     let run_start = Instant::now();
     let (mut t_learn, mut t_env) = (Duration::ZERO, Duration::ZERO);
     let n_steps = config.steps_per_episode;
-    let mut rewards = Vec::with_capacity(config.episodes * n_steps);
-    let mut average_reward = Vec::with_capacity(config.episodes * n_steps);
-    let mut episode_stats = Vec::with_capacity(config.episodes);
+    // The records grow one episode at a time (reserved as they are used, not for the whole
+    // run up front), and a reservation that fails is an error, not an abort.
+    let mut rewards = Vec::new();
+    let mut average_reward = Vec::new();
+    let mut episode_stats = Vec::new();
     let mut trajectories = config.record_trajectory.then(Vec::new);
     let mut heuristic = vec![0.0; agent.n_actions()];
     let uses_heuristic = agent.uses_heuristic();
@@ -358,6 +382,13 @@ pub fn train<E: Env + ?Sized>(
     }
 
     for episode in 0..config.episodes {
+        for record in [&mut rewards, &mut average_reward] {
+            record.try_reserve(n_steps).map_err(|_| {
+                Error::InvalidSize(format!(
+                    "the records of episode {episode} ({n_steps} steps) do not fit in memory"
+                ))
+            })?;
+        }
         let mut seeds = Rng::derive(seed, episode as u64);
         let mut s = timed(on, &mut t_env, || env.reset(seeds.next_u64()))?;
         agent.state_space().check_state(s)?;
@@ -544,10 +575,36 @@ pub fn run_one<E: Env>(
     train(&mut env, &mut agent, train_config, train_seed)
 }
 
+/// Checks a batch of `n_runs` runs of `train_config` against [`MAX_RUNS`] and
+/// [`MAX_BATCH_RECORDED_STEPS`].
+fn check_batch_size(n_runs: usize, train_config: &TrainConfig) -> Result<()> {
+    if n_runs > MAX_RUNS {
+        return Err(Error::invalid(
+            "n_runs",
+            n_runs,
+            "must not exceed 1048576 = 2^20 runs per call (train::MAX_RUNS)",
+        ));
+    }
+    let per_run = train_config.episodes * train_config.steps_per_episode;
+    if per_run
+        .checked_mul(n_runs)
+        .is_none_or(|n| n > MAX_BATCH_RECORDED_STEPS)
+    {
+        return Err(Error::invalid(
+            "n_runs",
+            format!("{n_runs} (× {per_run} steps per run)"),
+            "n_runs × episodes × steps_per_episode must not exceed 1073741824 = 2^30 recorded \
+             steps (train::MAX_BATCH_RECORDED_STEPS)",
+        ));
+    }
+    Ok(())
+}
+
 /// Runs `n_runs` independent seeded runs on a rayon pool of `threads` threads of its own (0:
 /// as many as the machine has). Run `i` always uses [`run_seeds`]`(base_seed, i)`, so the records are identical
 /// whatever `threads` is; they are returned in run order. The first error (by run index) is
-/// returned if any run fails.
+/// returned if any run fails. `n_runs` is at most [`MAX_RUNS`], and the runs together record
+/// at most [`MAX_BATCH_RECORDED_STEPS`] steps.
 pub fn run_many<E: Env>(
     n_runs: usize,
     base_seed: u64,
@@ -598,6 +655,7 @@ pub fn run_range_with_progress<E: Env>(
     let (first_run, n_runs) = (runs.start, runs.len());
     agent_config.validate()?;
     train_config.validate()?;
+    check_batch_size(n_runs, train_config)?;
     let threads = match threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,

@@ -126,3 +126,30 @@ fn shape_errors() {
     assert!(q_bias(&space, &[0.0; 8], 2, 0, &mut [0.0; 3]).is_err());
     assert!(QBias::new(&space, 2, &[0.0; 6]).is_err());
 }
+
+/// Many inputs summed by marginals (size-1 inputs under `naive_max_size = 0`) would each need
+/// a table-sized structure: refused before any is allocated, naming the limit.
+#[test]
+fn marginal_structures_are_bounded() {
+    use ibsr_core::Error;
+    use ibsr_core::select::q_bias::MAX_MARGINAL_ENTRIES;
+    // Per input 2^26 projection entries + 2^26 / k sums (one action): 2^26 + 2^26 for each
+    // size-1 input, 2^26 + 1 for the big one; eight size-1 inputs: 17 · 2^26 + 1 > 4 · 2^28.
+    let space = StateSpace::new([vec![1 << 26], vec![1; 8]].concat()).unwrap();
+    let q: [f64; 0] = [];
+    match QBias::with_naive_max_size(&space, 1, &q, 0) {
+        Err(Error::InvalidSize(what)) => {
+            assert!(what.contains(&MAX_MARGINAL_ENTRIES.to_string()), "{what}")
+        }
+        other => panic!("{other:?}"),
+    }
+    // Seven: 15 · 2^26 + 1 ≤ 2^30, within the limit (then the table is checked).
+    let space = StateSpace::new([vec![1 << 26], vec![1; 7]].concat()).unwrap();
+    assert!(matches!(
+        QBias::with_naive_max_size(&space, 1, &q, 0),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    // With the default threshold no size-1 input uses marginals.
+    let small = StateSpace::new(vec![40, 1, 1, 1, 1, 1]).unwrap();
+    assert!(QBias::new(&small, 2, &[0.0; 80]).is_ok());
+}

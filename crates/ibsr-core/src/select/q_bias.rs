@@ -120,6 +120,36 @@ pub fn q_bias(
     Ok(())
 }
 
+/// The most entries the marginal structures of one [`QBias`] hold together: a projection
+/// entry per state and a sum per (projection, action), over every input summed by marginals.
+/// Four full tables' worth ([`crate::space::MAX_TABLE_ENTRIES`] each): enough for two large
+/// inputs of a maximal table, and it stops spaces with many inputs of size 1 (each of which
+/// would need a table-sized structure under `bias_naive_max_size = 0`) from exhausting
+/// memory one allocation at a time.
+pub const MAX_MARGINAL_ENTRIES: usize = 4 * crate::space::MAX_TABLE_ENTRIES;
+
+/// [`Error::InvalidSize`] if the marginal structures for `space` would exceed
+/// [`MAX_MARGINAL_ENTRIES`]; checked before any of them is allocated.
+fn check_marginal_size(space: &StateSpace, n_actions: usize, naive_max_size: usize) -> Result<()> {
+    let mut total: usize = 0;
+    for &k in space.sizes().iter().filter(|&&k| k > naive_max_size) {
+        // n_states ≤ 2^28 and n_states / k × n_actions ≤ the table: no overflow before the
+        // limit is crossed.
+        total = total
+            .saturating_add(space.n_states())
+            .saturating_add(space.n_states() / k * n_actions);
+        if total > MAX_MARGINAL_ENTRIES {
+            return Err(Error::InvalidSize(format!(
+                "the Q-bias marginal sums of state space {:?} × {n_actions} actions would hold \
+                 more than {MAX_MARGINAL_ENTRIES} entries (select::q_bias::MAX_MARGINAL_ENTRIES); \
+                 raise bias_naive_max_size so that fewer inputs use marginal sums",
+                space.sizes()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Marginal sums of one large input: `sums[p · n_actions + a] = Σ_v Q(state(p, x_i = v), a)`
 /// where `p` numbers the states with `x_i` removed.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,6 +206,7 @@ impl QBias {
         q: &[f64],
         naive_max_size: usize,
     ) -> Result<Self> {
+        check_marginal_size(space, n_actions, naive_max_size)?;
         check_table(space, q, n_actions)?;
         let mut marginals = Vec::new();
         let mut marginal_of_input = Vec::with_capacity(space.n_inputs());
