@@ -66,6 +66,42 @@ impl Step {
     }
 }
 
+/// The largest magnitude a Q value may take: 2^992 (≈ 4.2·10^298). An update that would
+/// take any Q value beyond it, or make it non-finite — a reward of 10^308, say — is rejected
+/// with [`Error::InvalidParameter`] naming the reward, and leaves the learner unchanged.
+/// The margin of 2^32 below `f64::MAX` keeps every sum of up to 2^28 table entries (the
+/// Q-bias marginal sums, [`crate::space::MAX_TABLE_ENTRIES`]) and every difference of two Q
+/// values finite.
+pub const MAX_ABS_Q: f64 = f64::from_bits((1023 + 992) << 52);
+
+/// The error of an update rejected because it would exceed [`MAX_ABS_Q`].
+pub(crate) fn unbounded_update(reward: f64) -> Error {
+    Error::invalid(
+        "reward",
+        reward,
+        "the update would take a Q value beyond ±2^992 (learner::MAX_ABS_Q) or make it \
+         non-finite; the learner is unchanged",
+    )
+}
+
+/// Whether `v` is a Q value the learners accept: finite and within [`MAX_ABS_Q`].
+#[inline]
+pub(crate) fn is_bounded(v: f64) -> bool {
+    v.abs() <= MAX_ABS_Q
+}
+
+/// An upper bound on the magnitude of some values, kept so that a check costs O(1) instead
+/// of a pass over them. It is a cache, not state: two learners that differ only in their
+/// bounds are equal.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Bound(pub(crate) f64);
+
+impl PartialEq for Bound {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// Receives the table changes of a learner's update in bulk (faster than a per-entry
 /// callback when an update changes many entries, as true online Sarsa does).
 pub trait QChangeSink {
@@ -84,6 +120,9 @@ pub(crate) struct Table {
     pub(crate) alpha: f64,
     pub(crate) gamma: f64,
     pub(crate) q: Vec<f64>,
+    /// At least the largest `|Q|` of the table (never more than [`MAX_ABS_Q`] after a
+    /// replacement; learners raise it as they write).
+    pub(crate) abs_bound: Bound,
 }
 
 impl Table {
@@ -99,6 +138,7 @@ impl Table {
             alpha,
             gamma,
             q: zeroed(len, 0.0, "a table")?,
+            abs_bound: Bound(0.0),
         })
     }
 
@@ -113,13 +153,14 @@ impl Table {
                 actual: format!("{} values", q.len()),
             });
         }
-        if let Some(&bad) = q.iter().find(|v| !v.is_finite()) {
+        if let Some(&bad) = q.iter().find(|&&v| !is_bounded(v)) {
             return Err(Error::invalid(
                 "q0",
                 bad,
-                "every initial Q value must be finite",
+                "every initial Q value must be finite and within ±2^992 (learner::MAX_ABS_Q)",
             ));
         }
+        self.abs_bound = Bound(q.iter().fold(0.0, |m, v| v.abs().max(m)));
         self.q = q;
         Ok(())
     }
@@ -157,7 +198,8 @@ pub(crate) fn table_len(n_states: usize, n_actions: usize) -> Result<usize> {
 /// The accessors both learners share, written once over their `table` field.
 macro_rules! table_accessors {
     ($learner:ident) => {
-        /// Replaces the initial table (row-major `n_states × n_actions`, finite values).
+        /// Replaces the initial table (row-major `n_states × n_actions`, finite values within
+        /// [`MAX_ABS_Q`](crate::learner::MAX_ABS_Q)).
         pub fn with_q0(mut self, q0: Vec<f64>) -> $crate::Result<Self> {
             self.table.set(q0)?;
             Ok(self)
@@ -169,8 +211,8 @@ macro_rules! table_accessors {
             &self.table.q
         }
 
-        /// Replaces the table in place (same shape, finite values); used when loading an
-        /// agent.
+        /// Replaces the table in place (same shape, finite values within
+        /// [`MAX_ABS_Q`](crate::learner::MAX_ABS_Q)); used when loading an agent.
         pub fn set_q(&mut self, q: Vec<f64>) -> $crate::Result<()> {
             self.table.set(q)
         }
@@ -211,7 +253,10 @@ macro_rules! table_accessors {
             self.update_impl::<true>(step, on_change, None::<&mut $crate::learner::NoSink>)
         }
 
-        /// One update from `step`.
+        /// One update from `step`. A step whose update would take a Q value beyond
+        /// [`MAX_ABS_Q`](crate::learner::MAX_ABS_Q) or make one non-finite is rejected with
+        /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) before anything is
+        /// written: the learner is then unchanged.
         #[inline]
         pub fn update(&mut self, step: &$crate::learner::Step) -> $crate::Result<()> {
             self.update_impl::<false>(step, |_, _, _| {}, None::<&mut $crate::learner::NoSink>)
@@ -229,6 +274,9 @@ impl QChangeSink for NoSink {
 }
 
 /// Either learner, for code (an [`crate::Agent`]) that picks one at run time.
+// An agent holds exactly one learner, so the unused space of the smaller variant costs
+// nothing worth a box (and a box would change the variants' types in the public API).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Learner {
     /// Q-learning.

@@ -1,6 +1,6 @@
 //! Tabular Q-learning (Watkins), the learner of the Q-SR baseline.
 
-use super::{QChangeSink, Step, Table, table_accessors};
+use super::{QChangeSink, Step, Table, is_bounded, table_accessors, unbounded_update};
 use crate::error::Result;
 
 /// Tabular Q-learning: `Q(s,a) += α (r + γ max_b Q(s',b) − Q(s,a))`, with no bootstrap from a
@@ -52,7 +52,11 @@ impl QLearning {
         let x = step.state * n + step.action;
         let old = t.q[x];
         let new = old + t.alpha * (target - old);
+        if !is_bounded(new) {
+            return Err(unbounded_update(step.reward));
+        }
         t.q[x] = new;
+        t.abs_bound.0 = t.abs_bound.0.max(new.abs());
         on_change(step.state, step.action, new - old);
         if let Some(sink) = sink {
             sink.add(step.state, step.action, new - old);

@@ -3,7 +3,10 @@
 
 use std::collections::VecDeque;
 
-use super::{QChangeSink, Step, Table, table_accessors, zeroed};
+use super::{
+    Bound, MAX_ABS_Q, QChangeSink, Step, Table, is_bounded, table_accessors, unbounded_update,
+    zeroed,
+};
 use crate::error::{Error, Result, check_unit_interval};
 
 /// Below this, an exact-mode trace is dropped from the active set.
@@ -144,6 +147,8 @@ pub struct TrueOnlineSarsa {
     slot_of: Vec<u32>,
     /// Truncated mode: the most recently visited distinct states, most recent first.
     recent: VecDeque<usize>,
+    /// At least the largest `|trace|` (0 without traces).
+    trace_bound: Bound,
 }
 
 impl TrueOnlineSarsa {
@@ -175,6 +180,7 @@ impl TrueOnlineSarsa {
             since_compaction: 0,
             slot_of,
             recent: VecDeque::new(),
+            trace_bound: Bound(0.0),
         })
     }
 
@@ -224,8 +230,23 @@ impl TrueOnlineSarsa {
         let decay = gamma * self.lambda;
         let rate = alpha * (delta + q_sa - self.q_old);
 
+        let slot = self.slot_of[x];
+        let trace_x = match slot {
+            NO_SLOT => 0.0,
+            slot => self.traces.value[slot as usize],
+        };
+        let visited_value = (1.0 - alpha) * decay * trace_x + 1.0;
+        let corrected_x = self.check_bounded(
+            q_sa,
+            trace_x,
+            visited_value,
+            rate,
+            decay,
+            r,
+            slot != NO_SLOT,
+        )?;
         // The visited entry gets a trace slot (value 0 if new: its dutch update gives 1).
-        let visited = match self.slot_of[x] {
+        let visited = match slot {
             NO_SLOT => {
                 self.slot_of[x] = self.traces.len() as u32;
                 self.traces.push(x, s, a, 0.0);
@@ -233,7 +254,12 @@ impl TrueOnlineSarsa {
             }
             slot => slot as usize,
         };
-        let visited_value = (1.0 - alpha) * decay * self.traces.value[visited] + 1.0;
+        // Every other entry grew by at most |rate| times its decayed trace; the visited one
+        // is now exactly `corrected_x` (see `check_bounded`).
+        self.table.abs_bound.0 = (self.table.abs_bound.0
+            + rate.abs() * (self.trace_bound.0 * decay))
+            .max(corrected_x.abs());
+        self.trace_bound.0 = (self.trace_bound.0 * decay).max(visited_value);
         // Local slices: stores into the table then cannot alias the learner's fields, so the
         // compiler keeps pointers and lengths in registers.
         let q = &mut self.table.q[..];
@@ -301,6 +327,52 @@ impl TrueOnlineSarsa {
         Ok(())
     }
 
+    /// The value the visited entry ends the update with, if no Q value the update writes
+    /// would exceed [`MAX_ABS_Q`] or be non-finite; otherwise the error, before anything is
+    /// written. The visited entry's three successive values are computed exactly as the
+    /// update computes them; every other entry grows by `rate · (its trace · decay)`, which
+    /// the bounds of the table and the traces cover in O(1) — only near the limit (within a
+    /// factor 2, which also absorbs the rounding of the bounds) is each entry computed.
+    #[allow(clippy::too_many_arguments)]
+    fn check_bounded(
+        &self,
+        q_sa: f64,
+        trace_x: f64,
+        visited_value: f64,
+        rate: f64,
+        decay: f64,
+        reward: f64,
+        has_trace: bool,
+    ) -> Result<f64> {
+        let decayed = trace_x * decay;
+        let looped = if has_trace {
+            q_sa + rate * decayed
+        } else {
+            // A new slot joins the decay pass with trace 0.
+            q_sa + rate * 0.0
+        };
+        let dutch = looped + rate * (visited_value - decayed);
+        let corrected = dutch - self.table.alpha * (q_sa - self.q_old);
+        if !(is_bounded(looped) && is_bounded(dutch) && is_bounded(corrected)) {
+            return Err(unbounded_update(reward));
+        }
+        let others = self.table.abs_bound.0 + rate.abs() * (self.trace_bound.0 * decay);
+        if others <= MAX_ABS_Q / 2.0 {
+            return Ok(corrected);
+        }
+        let q = &self.table.q;
+        let t = &self.traces;
+        if t.index
+            .iter()
+            .zip(&t.value)
+            .all(|(&i, &v)| is_bounded(q[i] + rate * (v * decay)))
+        {
+            Ok(corrected)
+        } else {
+            Err(unbounded_update(reward))
+        }
+    }
+
     /// Removes every trace whose value is below `floor`.
     fn drop_traces_below(&mut self, floor: f64) {
         let mut j = self.traces.len();
@@ -349,6 +421,7 @@ impl TrueOnlineSarsa {
         self.since_compaction = 0;
         self.recent.clear();
         self.q_old = 0.0;
+        self.trace_bound = Bound(0.0);
     }
 
     /// The trace of table entry `state · n_actions + action` (0 if not active).
@@ -406,8 +479,12 @@ impl TrueOnlineSarsa {
                 "must be below the compaction period 8",
             ));
         }
-        if !q_old.is_finite() {
-            return Err(Error::invalid("q_old", q_old, "must be finite"));
+        if !is_bounded(q_old) {
+            return Err(Error::invalid(
+                "q_old",
+                q_old,
+                "must be finite and within ±2^992 (learner::MAX_ABS_Q)",
+            ));
         }
         self.end_episode();
         for &(index, value) in traces {
@@ -426,6 +503,7 @@ impl TrueOnlineSarsa {
             self.slot_of[index] = self.traces.len() as u32;
             let n = self.table.n_actions;
             self.traces.push(index, index / n, index % n, value);
+            self.trace_bound.0 = self.trace_bound.0.max(value.abs());
         }
         for &s in recent {
             if s >= self.table.n_states {
