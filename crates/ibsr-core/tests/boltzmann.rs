@@ -234,3 +234,50 @@ fn issue_overflowing_score_differences_lost_their_probability() {
         }
     }
 }
+
+/// Subnormal and tiny temperatures give the exact softmax of the scaled differences: with
+/// scores `0, −T, −2T, −3T` (exactly representable), `(z − max) / T` is `0, −1, −2, −3`, so
+/// the probabilities are `e^−k / Σ e^−j`, computed here the same way, to the bit.
+#[test]
+fn subnormal_temperatures_give_the_exact_probabilities() {
+    let weights: Vec<f64> = (0..4).map(|k| (-(k as f64)).exp()).collect();
+    let sum: f64 = weights.iter().sum();
+    let expected: Vec<f64> = weights.iter().map(|w| w / sum).collect();
+    // 2^-1073 and 5e-324 are subnormal (1/T overflows); 2^-1022 is the smallest normal.
+    // Powers of two, so that k·T and (z − max)/T are exact.
+    for t in [
+        2f64.powi(-1073),
+        5e-324,
+        f64::MIN_POSITIVE,
+        2f64.powi(-1000),
+    ] {
+        let z: Vec<f64> = (0..4).map(|k| -(k as f64) * t).collect();
+        // A permutation too: the maximum is not always first.
+        let z_perm = [z[2], z[0], z[3], z[1]];
+        let mut p = [0.0; 4];
+        boltzmann(&z, t, &mut p).unwrap();
+        assert_eq!(p.to_vec(), expected, "T = {t:e}");
+        boltzmann(&z_perm, t, &mut p).unwrap();
+        assert_eq!(
+            p,
+            [expected[2], expected[0], expected[3], expected[1]],
+            "T = {t:e}"
+        );
+        // sample_boltzmann leaves the unnormalised weights in its scratch buffer.
+        let mut scratch = [0.0; 4];
+        sample_boltzmann(&z, t, &mut Rng::new(1), &mut scratch).unwrap();
+        assert_eq!(scratch.to_vec(), weights, "T = {t:e}");
+    }
+    // Scores of opposite sign near ±f64::MAX at a subnormal temperature: the difference
+    // overflows, the term-by-term form gives weight 0 to the smaller, never NaN.
+    let mut p = [0.0; 3];
+    boltzmann(&[-f64::MAX, f64::MAX, -f64::MAX], 5e-324, &mut p).unwrap();
+    assert_eq!(p, [0.0, 1.0, 0.0]);
+    // At T = f64::MAX the same scores differ by 2 in scaled units: p ∝ (e^-2, 1) (1/T is
+    // subnormal, so the scaled scores carry its rounding: 1e-15).
+    let mut p2 = [0.0; 2];
+    boltzmann(&[-f64::MAX, f64::MAX], f64::MAX, &mut p2).unwrap();
+    let w = (-2.0f64).exp();
+    assert!((p2[0] - w / (w + 1.0)).abs() < 1e-15, "{p2:?}");
+    assert!((p2[1] - 1.0 / (w + 1.0)).abs() < 1e-15, "{p2:?}");
+}

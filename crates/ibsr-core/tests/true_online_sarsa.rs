@@ -395,3 +395,101 @@ fn truncation_that_keeps_everything_is_exact() {
         assert!(max_abs_diff(&exact, &truncated) <= 1e-12 * scale);
     }
 }
+
+/// The truncation boundary: a trace *at* `min_trace` is zeroed, one just above it is kept.
+/// With α = 1/2 and γλ = 1/2 the trace of the first pair is exactly 1/2 after one more step.
+#[test]
+fn truncation_zeroes_traces_at_or_below_min_trace() {
+    let half_and_next = |min_trace: f64| {
+        let mut l = TrueOnlineSarsa::new(3, 1, 0.5, 1.0, 0.5)
+            .unwrap()
+            .with_trace_mode(TraceMode::Truncated {
+                max_states: 3,
+                min_trace,
+            })
+            .unwrap();
+        l.update(&step(0, 0, 0.0, 1, 0)).unwrap();
+        assert_eq!(l.trace(0, 0), 1.0);
+        l.update(&step(1, 0, 0.0, 2, 0)).unwrap();
+        (l.trace(0, 0), l.trace(1, 0), l.n_active_traces())
+    };
+    let below_half = f64::from_bits(0.5f64.to_bits() - 1);
+    let above_half = f64::from_bits(0.5f64.to_bits() + 1);
+    assert_eq!(half_and_next(0.5), (0.0, 1.0, 1));
+    assert_eq!(half_and_next(below_half), (0.5, 1.0, 2));
+    assert_eq!(half_and_next(above_half), (0.0, 1.0, 1));
+    // min_trace = 0 keeps every positive trace.
+    assert_eq!(half_and_next(0.0), (0.5, 1.0, 2));
+    // A min_trace of 1 zeroes the visited trace too (it is exactly 1).
+    let mut l = TrueOnlineSarsa::new(3, 1, 0.5, 1.0, 0.5)
+        .unwrap()
+        .with_trace_mode(TraceMode::Truncated {
+            max_states: 3,
+            min_trace: 1.0,
+        })
+        .unwrap();
+    l.update(&step(0, 0, 0.0, 1, 0)).unwrap();
+    assert_eq!((l.trace(0, 0), l.n_active_traces()), (0.0, 0));
+}
+
+/// Exact mode drops traces below `NEGLIGIBLE_TRACE` every 8 updates, and not before: with
+/// γλ = 1e-9 the older traces are negligible after two steps but are only removed at the
+/// eighth update.
+#[test]
+fn exact_mode_drops_negligible_traces_every_eight_updates() {
+    let mut l = TrueOnlineSarsa::new(10, 1, 0.5, 1e-3, 1e-6).unwrap();
+    for k in 0..7 {
+        l.update(&step(k, 0, 0.0, k + 1, 0)).unwrap();
+        assert_eq!(l.compaction_phase(), (k + 1) as u32);
+        assert_eq!(l.n_active_traces(), k + 1, "after {} updates", k + 1);
+    }
+    l.update(&step(7, 0, 0.0, 8, 0)).unwrap();
+    assert_eq!(l.compaction_phase(), 0);
+    // Traces 1e-9, 1e-18, ...: only the visited one (1) and the previous (1e-9) survive.
+    assert_eq!(l.n_active_traces(), 2);
+    assert_eq!(l.trace(7, 0), 1.0);
+    assert!(l.trace(6, 0) > ibsr_core::learner::NEGLIGIBLE_TRACE);
+    assert_eq!(l.trace(5, 0), 0.0);
+}
+
+/// Every getter returns what the learner was built with or what it holds.
+#[test]
+fn getters_report_parameters_and_episode_state() {
+    let mode = TraceMode::Truncated {
+        max_states: 2,
+        min_trace: 0.0,
+    };
+    let mut l = TrueOnlineSarsa::new(5, 3, 0.25, 0.75, 0.5)
+        .unwrap()
+        .with_trace_mode(mode)
+        .unwrap();
+    assert_eq!((l.n_states(), l.n_actions()), (5, 3));
+    assert_eq!((l.alpha(), l.gamma(), l.lambda()), (0.25, 0.75, 0.5));
+    assert_eq!(l.trace_mode(), mode);
+    assert_eq!(l.q_old(), 0.0);
+    let mut q0 = vec![0.0; 15];
+    q0[3 * 3 + 2] = 8.0;
+    l.set_q(q0).unwrap();
+    // (1, 1) then (3, 2), bootstrapping from Q(3, 2) = 8: Q_old becomes 8, then Q(4, 0) = 0.
+    l.update(&step(1, 1, 0.0, 3, 2)).unwrap();
+    assert_eq!(l.q_old(), 8.0);
+    assert_eq!(l.recent_states().collect::<Vec<_>>(), [1]);
+    l.update(&step(3, 2, 0.0, 4, 0)).unwrap();
+    assert_eq!(l.q_old(), 0.0);
+    assert_eq!(l.recent_states().collect::<Vec<_>>(), [3, 1]);
+    // Traces: (1, 1) decayed once by γλ = 0.375, (3, 2) fresh at 1.
+    let mut traces: Vec<(usize, f64)> = l.active_traces().collect();
+    traces.sort_by_key(|t| t.0);
+    assert_eq!(traces, [(4, 0.375), (11, 1.0)]);
+    assert_eq!(l.trace(1, 1), 0.375);
+    assert_eq!(l.trace(3, 2), 1.0);
+    assert_eq!(l.trace(0, 0), 0.0);
+    assert_eq!(l.trace(99, 0), 0.0);
+    l.update(&step(4, 0, 0.0, 0, 0)).unwrap();
+    // max_states = 2: state 1 drops out of the recent states and loses its trace.
+    assert_eq!(l.recent_states().collect::<Vec<_>>(), [4, 3]);
+    assert_eq!(l.trace(1, 1), 0.0);
+    l.end_episode();
+    assert_eq!((l.n_active_traces(), l.q_old()), (0, 0.0));
+    assert_eq!(l.recent_states().count(), 0);
+}
