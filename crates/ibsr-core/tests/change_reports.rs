@@ -229,3 +229,49 @@ fn agents_with_large_inputs_learn_as_the_plain_learner() {
         }
     }
 }
+
+/// The `Learner` enum forwards every call to the learner it holds.
+#[test]
+fn the_learner_enum_forwards_to_its_learner() {
+    use ibsr_core::learner::Learner;
+    let mut rng = Rng::new(8);
+    let steps = stream(&mut rng, 6, 3, 300);
+    let sarsa = TrueOnlineSarsa::new(6, 3, 0.3, 0.9, 0.8).unwrap();
+    let q = QLearning::new(6, 3, 0.3, 0.9).unwrap();
+    for (mut direct, on_policy) in [
+        (Learner::TrueOnlineSarsa(sarsa), true),
+        (Learner::QLearning(q), false),
+    ] {
+        assert_eq!(direct.is_on_policy(), on_policy);
+        let (mut with, mut sunk, mut plain) = (direct.clone(), direct.clone(), direct.clone());
+        let mut mirror = Mirror {
+            n_actions: 3,
+            q: vec![0.0; 18],
+            reports: 0,
+        };
+        let mut callback = vec![0.0; 18];
+        for (step, end) in &steps {
+            match &mut direct {
+                Learner::TrueOnlineSarsa(l) => l.update(step).unwrap(),
+                Learner::QLearning(l) => l.update(step).unwrap(),
+            }
+            plain.update(step).unwrap();
+            with.update_with(step, |s, a, d| callback[s * 3 + a] += d)
+                .unwrap();
+            sunk.update_with_sink(step, &mut mirror).unwrap();
+            if *end {
+                for l in [&mut direct, &mut with, &mut sunk, &mut plain] {
+                    l.end_episode();
+                }
+            }
+        }
+        for l in [&with, &sunk, &plain] {
+            assert_eq!(l.q(), direct.q());
+        }
+        assert!(direct.q().iter().any(|&v| v != 0.0));
+        assert!(max_abs_diff(&callback, direct.q()) <= 1e-9);
+        assert!(max_abs_diff(&mirror.q, direct.q()) <= 1e-9);
+        plain.set_q(vec![1.5; 18]).unwrap();
+        assert_eq!(plain.q(), &[1.5; 18]);
+    }
+}
