@@ -136,3 +136,19 @@ fn issue_tables_past_two_gib_are_an_error_not_an_oom_kill() {
     assert!(ibsr_core::StateSpace::new(vec![1 << 14, 1 << 14, 2]).is_err());
     assert!(ibsr_core::StateSpace::new(vec![1 << 14, 1 << 14]).is_ok());
 }
+
+/// The bootstrap takes the maximum of the next state's row only: another row's larger value
+/// (here Q(0, 0) = 9) must not leak in.
+#[test]
+fn the_bootstrap_reads_only_the_next_states_row() {
+    let mut learner = QLearning::new(3, 2, 1.0, 0.5)
+        .unwrap()
+        .with_q0(vec![9.0, 0.0, 1.0, 2.0, 7.0, -1.0])
+        .unwrap();
+    // Q(0, 1) = 0 + 0.5 · max(Q(1, ·)) = 0.5 · 2.
+    learner.update(&step(0, 1, 0.0, 1, 0)).unwrap();
+    assert_eq!(learner.q()[1], 1.0);
+    // Q(1, 0) = 1 + 0.5 · max(Q(2, ·)) = 1 + 3.5.
+    learner.update(&step(1, 0, 1.0, 2, 0)).unwrap();
+    assert_eq!(learner.q()[2], 4.5);
+}
