@@ -126,28 +126,47 @@ pub(crate) fn config_error(what: &'static str) -> impl Fn(serde_json::Error) -> 
 /// `Result` with [`SimError`] as its error type.
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
 
-/// Checks that a parameter is finite and strictly positive.
+/// The largest magnitude of a task or simulator parameter (a length in m, a duration in s,
+/// a gain, a reward, a noise level): far beyond any meaningful value, and small enough that
+/// products and squares of such parameters stay finite, also in rapier's single precision
+/// (`f32::MAX` ≈ 3.4·10³⁸), so that no accepted value turns into an infinity or a NaN.
+pub const MAX_PARAMETER: f64 = 1e6;
+
+/// Checks that a parameter is finite, strictly positive and at most [`MAX_PARAMETER`].
 pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
+    if value.is_finite() && value > 0.0 && value <= MAX_PARAMETER {
         Ok(value)
     } else {
         Err(SimError::invalid(
             name,
             value,
-            "must be a finite number > 0",
+            format!("must be a finite number in (0, {MAX_PARAMETER}]"),
         ))
     }
 }
 
-/// Checks that a parameter is finite and not negative.
+/// Checks that a parameter is finite, not negative and at most [`MAX_PARAMETER`].
 pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<f64> {
-    if value.is_finite() && value >= 0.0 {
+    if value.is_finite() && value >= 0.0 && value <= MAX_PARAMETER {
         Ok(value)
     } else {
         Err(SimError::invalid(
             name,
             value,
-            "must be a finite number >= 0",
+            format!("must be a finite number in [0, {MAX_PARAMETER}]"),
+        ))
+    }
+}
+
+/// Checks that a parameter is finite and at most [`MAX_PARAMETER`] in absolute value.
+pub(crate) fn check_bounded(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value.abs() <= MAX_PARAMETER {
+        Ok(value)
+    } else {
+        Err(SimError::invalid(
+            name,
+            value,
+            format!("must be a finite number in [-{MAX_PARAMETER}, {MAX_PARAMETER}]"),
         ))
     }
 }

@@ -44,6 +44,7 @@
 
 pub mod cells;
 pub mod config;
+mod crowding;
 pub mod error;
 pub mod generate;
 pub mod grid_task;

@@ -36,7 +36,7 @@
 
 use ibsr_core::Rng;
 
-use crate::error::{Result, SimError};
+use crate::error::Result;
 use std::f64::consts::PI;
 
 use crate::pose::{Pose, wrap_angle};
@@ -135,7 +135,8 @@ impl OdometryNoise {
         Ok(noise)
     }
 
-    /// Checks that every α is finite and >= 0 (the error names `alpha[i]`).
+    /// Checks that every α is finite, >= 0 and at most [`crate::error::MAX_PARAMETER`] (the
+    /// error names `alpha[i]`).
     pub fn validate(&self) -> Result<()> {
         self.check("alpha")
     }
@@ -144,13 +145,7 @@ impl OdometryNoise {
     /// that nest the noise under another name).
     pub(crate) fn check(&self, field: &str) -> Result<()> {
         for (i, &a) in self.alpha.iter().enumerate() {
-            if !(a.is_finite() && a >= 0.0) {
-                return Err(SimError::invalid(
-                    format!("{field}[{i}]"),
-                    a,
-                    "must be a finite number >= 0",
-                ));
-            }
+            crate::error::check_non_negative(&format!("{field}[{i}]"), a)?;
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError};
+use crate::error::Result;
 use crate::sonar::count_within;
 
 /// Which reward a task pays.
@@ -54,13 +54,7 @@ impl Default for RewardConfig {
 impl RewardConfig {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<()> {
-        if !self.goal_reward.is_finite() {
-            return Err(SimError::invalid(
-                "reward.goal_reward",
-                self.goal_reward,
-                "must be finite",
-            ));
-        }
+        crate::error::check_bounded("reward.goal_reward", self.goal_reward)?;
         crate::error::check_non_negative("reward.safe_distance", self.safe_distance)?;
         crate::error::check_non_negative("reward.progress_threshold", self.progress_threshold)?;
         Ok(())

@@ -48,7 +48,7 @@ use serde_norway::Value;
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
-use crate::scene::{Goal, Obstacle, Scene, SceneParts, Start};
+use crate::scene::{Goal, MAX_OBSTACLES, Obstacle, Scene, SceneParts, Start};
 
 /// How to turn a map into a scene.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -417,6 +417,13 @@ impl OccupancyMap {
     /// The blocked pixels merged into maximal rectangles (greedy: grow right, then down), in
     /// the scene frame. Every blocked pixel is covered by exactly one rectangle.
     pub fn obstacles(&self, unknown_is_occupied: bool) -> Vec<Obstacle> {
+        self.obstacles_at_most(unknown_is_occupied, usize::MAX)
+            .unwrap_or_default()
+    }
+
+    /// [`OccupancyMap::obstacles`], or `None` as soon as there are more than `limit` of them
+    /// (a speckled map can have a rectangle per pixel: stop before allocating them all).
+    fn obstacles_at_most(&self, unknown_is_occupied: bool, limit: usize) -> Option<Vec<Obstacle>> {
         let (w, h, res) = (self.width, self.height, self.resolution);
         let blocked = |k: usize| self.cells[k].unwrap_or(unknown_is_occupied);
         let mut used = vec![false; w * h];
@@ -442,13 +449,16 @@ impl OccupancyMap {
                 // Image rows run down from the top; scene y runs up from the bottom.
                 let (x0, x1) = (col as f64 * res, c1 as f64 * res);
                 let (y0, y1) = ((h - r1) as f64 * res, (h - row) as f64 * res);
+                if out.len() == limit {
+                    return None;
+                }
                 out.push(Obstacle::axis_aligned(
                     [(x0 + x1) / 2.0, (y0 + y1) / 2.0],
                     [x1 - x0, y1 - y0],
                 ));
             }
         }
-        out
+        Some(out)
     }
 }
 
@@ -460,6 +470,16 @@ impl Scene {
         let yaml_path = yaml_path.as_ref();
         let map = OccupancyMap::load(yaml_path)?;
         let [ox, oy, _] = map.origin;
+        let obstacles = map
+            .obstacles_at_most(options.unknown_is_occupied, MAX_OBSTACLES)
+            .ok_or_else(|| SimError::InvalidField {
+                origin: yaml_path.display().to_string(),
+                field: "obstacles".into(),
+                message: format!(
+                    "the map's blocked pixels make more than the limit of {MAX_OBSTACLES} \
+                     rectangles"
+                ),
+            })?;
         let parts = SceneParts {
             name: options.name.clone(),
             description: format!("ROS map {}", yaml_path.display()),
@@ -478,7 +498,7 @@ impl Scene {
                 y: options.goal[1] - oy,
                 radius: options.goal_radius,
             },
-            obstacles: map.obstacles(options.unknown_is_occupied),
+            obstacles,
         };
         Scene::new(parts, &yaml_path.display().to_string())
     }

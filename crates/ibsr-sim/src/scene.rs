@@ -51,6 +51,24 @@ pub const MAX_EXTENT: f64 = 10_000.0;
 pub const MAX_OBSTACLE_COORDINATE: f64 = 100.0 * MAX_EXTENT;
 /// The most grid cells a scene may have (`⌈width / cell_size⌉ · ⌈height / cell_size⌉`).
 pub const MAX_CELLS: usize = 1 << 22;
+/// The most obstacles a scene may have: each becomes a rapier collider (about a kilobyte with
+/// its sonar target) and a row of every cell test.
+pub const MAX_OBSTACLES: usize = 1 << 18;
+/// The most pairs of obstacles whose bounding boxes may overlap (touching counts; the world
+/// counts its colliders' boxes loosened by rapier's margins, [`crate::World::new`]): rapier's broad phase keeps every such pair, about 10 bytes each, so tightly packed
+/// obstacles would otherwise ask for gigabytes on the first step.
+pub const MAX_CROWDED_PAIRS: usize = 1 << 22;
+/// The largest `heading_deg` or `angle_deg`, in absolute value (degrees, ten turns): the
+/// geometry turns them into single-precision radians, which stay accurate to 4·10⁻⁶ rad up
+/// to here and become infinite (a NaN pose) beyond `f32::MAX`.
+pub const MAX_ANGLE_DEG: f64 = 3600.0;
+/// The thickest boundary wall (m): the walls' single-precision centres and half-widths then
+/// place their inner faces within 4 µm of the area's edges (a wall of 10³⁰ m covers the whole
+/// area once rounded, and every sonar reads 0).
+pub const MAX_BOUNDARY_THICKNESS: f64 = 100.0;
+/// The smallest obstacle size and boundary thickness (m): smaller ones round to a
+/// degenerate (zero-width) single-precision box.
+pub const MIN_LENGTH: f64 = 1e-6;
 
 /// The scenes shipped with the crate, as `(name, TOML text)`.
 const BUILTIN: [(&str, &str); 2] = [
@@ -353,43 +371,52 @@ impl SceneParts {
 
     /// Checks that the scene is possible; errors name `origin` and the offending field.
     ///
-    /// Rejected: non-finite numbers; an area side above [`MAX_EXTENT`] or more than
-    /// [`MAX_CELLS`] cells; an obstacle coordinate or size beyond
-    /// [`MAX_OBSTACLE_COORDINATE`]; non-positive `width`, `height`, `cell_size`, goal
-    /// `radius`, obstacle sizes, or `boundary_thickness` of an enclosed scene; a cell larger
-    /// than the area; a start or goal outside the area; a goal inside an obstacle; a start
-    /// pose at which the robot's body overlaps an obstacle or sticks out of the area.
+    /// Every number is checked in the units and the type the simulator uses (rapier's
+    /// geometry is single precision), so that a value that passes never turns into an
+    /// infinity or a NaN later. Rejected: non-finite numbers; an area side above
+    /// [`MAX_EXTENT`] or more than [`MAX_CELLS`] cells; an obstacle coordinate or size, or a
+    /// goal radius, beyond [`MAX_OBSTACLE_COORDINATE`]; an angle (`start.heading_deg`,
+    /// `angle_deg`) beyond [`MAX_ANGLE_DEG`]; a `boundary_thickness` above
+    /// [`MAX_BOUNDARY_THICKNESS`] (whether enclosed or not); non-positive `width`, `height`,
+    /// `cell_size`, goal `radius`; obstacle sizes, or the `boundary_thickness` of an enclosed
+    /// scene, below [`MIN_LENGTH`]; more than [`MAX_OBSTACLES`] obstacles, or more than
+    /// [`MAX_CROWDED_PAIRS`] pairs of them whose bounding boxes overlap; a cell larger than
+    /// the area; a start or goal outside the area; a goal inside an obstacle; a start pose at
+    /// which the robot's body overlaps an obstacle or sticks out of the area.
     pub fn validate(&self, origin: &str) -> Result<()> {
         let err = |field: &str, message: String| SimError::InvalidField {
             origin: origin.to_string(),
             field: field.to_string(),
             message,
         };
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+        // `v` lies in `[min, max]` (NaN never does); `min_open` excludes `min` itself.
+        let within = |field: &str, v: f64, min: f64, min_open: bool, max: f64| {
+            let above_min = if min_open { v > min } else { v >= min };
+            if v.is_finite() && above_min && v <= max {
                 Ok(())
             } else {
-                Err(err(field, format!("must be a finite number > 0, got {v}")))
-            }
-        };
-        let finite = |field: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(err(field, format!("must be finite, got {v}")))
-            }
-        };
-        positive("width", self.width)?;
-        positive("height", self.height)?;
-        positive("cell_size", self.cell_size)?;
-        for (field, v) in [("width", self.width), ("height", self.height)] {
-            if v > MAX_EXTENT {
-                return Err(err(
+                let low = if min_open { "(" } else { "[" };
+                Err(err(
                     field,
-                    format!("{v} m exceeds the largest area side, {MAX_EXTENT} m"),
-                ));
+                    format!("must be a finite number in {low}{min}, {max}], got {v}"),
+                ))
             }
-        }
+        };
+        let positive = |field: &str, v: f64, max: f64| within(field, v, 0.0, true, max);
+        let length = |field: &str, v: f64, max: f64| within(field, v, MIN_LENGTH, false, max);
+        let coordinate = |field: &str, v: f64| {
+            within(
+                field,
+                v,
+                -MAX_OBSTACLE_COORDINATE,
+                false,
+                MAX_OBSTACLE_COORDINATE,
+            )
+        };
+        let angle = |field: &str, v: f64| within(field, v, -MAX_ANGLE_DEG, false, MAX_ANGLE_DEG);
+        positive("width", self.width, MAX_EXTENT)?;
+        positive("height", self.height, MAX_EXTENT)?;
+        positive("cell_size", self.cell_size, MAX_EXTENT)?;
         let cells = (self.width / self.cell_size).ceil() * (self.height / self.cell_size).ceil();
         if cells > MAX_CELLS as f64 {
             return Err(err(
@@ -409,40 +436,49 @@ impl SceneParts {
                 ),
             ));
         }
+        // Checked even when not enclosed: the value is saved and may be enclosed later.
         if self.enclosed {
-            positive("boundary_thickness", self.boundary_thickness)?;
+            length(
+                "boundary_thickness",
+                self.boundary_thickness,
+                MAX_BOUNDARY_THICKNESS,
+            )?;
+        } else {
+            within(
+                "boundary_thickness",
+                self.boundary_thickness,
+                0.0,
+                false,
+                MAX_BOUNDARY_THICKNESS,
+            )?;
         }
-        let bounded = |field: &str, v: f64| {
-            if v.abs() <= MAX_OBSTACLE_COORDINATE {
-                Ok(())
-            } else {
-                Err(err(
-                    field,
-                    format!(
-                        "{v} m exceeds the largest obstacle coordinate or size, {MAX_OBSTACLE_COORDINATE} m"
-                    ),
-                ))
-            }
-        };
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return Err(err(
+                "obstacles",
+                format!(
+                    "{} obstacles, more than the limit of {MAX_OBSTACLES}",
+                    self.obstacles.len()
+                ),
+            ));
+        }
         for (i, o) in self.obstacles.iter().enumerate() {
             let center = format!("obstacles[{i}].center");
             let size = format!("obstacles[{i}].size");
             for v in o.center {
-                finite(&center, v)?;
-                bounded(&center, v)?;
+                coordinate(&center, v)?;
             }
             for v in o.size {
-                positive(&size, v)?;
-                bounded(&size, v)?;
+                length(&size, v, MAX_OBSTACLE_COORDINATE)?;
             }
-            finite(&format!("obstacles[{i}].angle_deg"), o.angle_deg)?;
+            angle(&format!("obstacles[{i}].angle_deg"), o.angle_deg)?;
         }
-        finite("start.x", self.start.x)?;
-        finite("start.y", self.start.y)?;
-        finite("start.heading_deg", self.start.heading_deg)?;
-        finite("goal.x", self.goal.x)?;
-        finite("goal.y", self.goal.y)?;
-        positive("goal.radius", self.goal.radius)?;
+        crate::crowding::check_crowding(&self.obstacles, 0.0).map_err(|m| err("obstacles", m))?;
+        coordinate("start.x", self.start.x)?;
+        coordinate("start.y", self.start.y)?;
+        angle("start.heading_deg", self.start.heading_deg)?;
+        coordinate("goal.x", self.goal.x)?;
+        coordinate("goal.y", self.goal.y)?;
+        positive("goal.radius", self.goal.radius, MAX_OBSTACLE_COORDINATE)?;
         let inside =
             |x: f64, y: f64| (0.0..=self.width).contains(&x) && (0.0..=self.height).contains(&y);
         let check_inside = |field: &str, x: f64, y: f64| {

@@ -96,6 +96,11 @@ impl std::fmt::Debug for World {
 
 impl World {
     /// Builds the world of `scene` with the robot at the scene's start pose.
+    ///
+    /// Fails with [`SimError::InvalidField`] (`obstacles`) if more than
+    /// [`crate::scene::MAX_CROWDED_PAIRS`] pairs of the scene's colliders lie within
+    /// rapier's contact margins of each other (which grow with `config.dt`), before anything
+    /// is allocated for them.
     pub fn new(scene: &Scene, config: &PhysicsConfig) -> Result<World> {
         Self::with_robot_at(scene, config, scene.start_pose())
     }
@@ -131,6 +136,16 @@ impl World {
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
         let colliders = scene.colliders();
+        // rapier loosens each collider's box by half the prediction distance and by its
+        // change-detection skin (4 cm) before pairing them: count the pairs it will keep.
+        let margin = physics.integration_parameters.prediction_distance() / 2.0 + 0.04;
+        crate::crowding::check_crowding(&colliders, margin).map_err(|message| {
+            SimError::InvalidField {
+                origin: format!("scene `{}`", scene.name()),
+                field: "obstacles".into(),
+                message,
+            }
+        })?;
         for o in &colliders {
             let (opose, shape) = crate::shapes::obstacle_shape(o);
             physics.insert_collider(

@@ -133,11 +133,16 @@ impl MclConfig {
                 "z_hit + z_rand must be > 0",
             ));
         }
-        if !(self.sigma_hit.is_finite() && self.sigma_hit >= 1e-3) {
+        if !(self.sigma_hit.is_finite()
+            && (1e-3..=crate::error::MAX_PARAMETER).contains(&self.sigma_hit))
+        {
             return Err(SimError::invalid(
                 "sigma_hit",
                 self.sigma_hit,
-                "must be a finite number >= 0.001 m",
+                format!(
+                    "must be a finite number in [0.001, {}] m",
+                    crate::error::MAX_PARAMETER
+                ),
             ));
         }
         if !(1..=MAX_ARC_POINTS).contains(&self.arc_points) {
