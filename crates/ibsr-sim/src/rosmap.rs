@@ -48,7 +48,10 @@ use serde_norway::Value;
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
-use crate::scene::{Goal, MAX_OBSTACLES, Obstacle, Scene, SceneParts, Start};
+use crate::scene::{
+    Goal, MAX_EXTENT, MAX_OBSTACLE_COORDINATE, MAX_OBSTACLES, MIN_LENGTH, Obstacle, Scene,
+    SceneParts, Start,
+};
 
 /// How to turn a map into a scene.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -59,6 +62,7 @@ pub struct RosMapOptions {
     /// The robot's start pose, in the map frame (m, rad).
     pub start: Pose,
     /// The goal position, in the map frame (m).
+    #[serde(deserialize_with = "crate::shapes::exactly_two")]
     pub goal: [f64; 2],
     /// Goal radius (m).
     pub goal_radius: f64,
@@ -185,21 +189,81 @@ struct MapYaml {
     mode: MapMode,
 }
 
-/// A YAML value as it would be written, for messages.
-fn show(value: &Value) -> String {
-    serde_norway::to_string(value)
-        .map(|s| s.trim_end().to_string())
-        .unwrap_or_else(|_| format!("{value:?}"))
+/// What kind of YAML value `value` is, for messages (never the value itself: the file may
+/// be anything).
+fn kind(value: &Value) -> &'static str {
+    match value {
+        Value::Null => "nothing",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Sequence(_) => "a list",
+        Value::Mapping(_) => "a mapping",
+        Value::Tagged(_) => "a tagged value",
+    }
+}
+
+/// A number as written (numbers show no content), else the value's kind.
+fn kind_or_number(value: &Value) -> String {
+    match value {
+        Value::Number(n) => format!("{n}"),
+        other => kind(other).to_string(),
+    }
+}
+
+/// A short identifier as written (as a key name would be), else the value's kind.
+fn kind_or_word(value: &Value) -> String {
+    match value.as_str() {
+        Some(w) if w.len() <= 16 && w.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') => {
+            format!("`{w}`")
+        }
+        _ => kind(value).to_string(),
+    }
+}
+
+/// The YAML keys whose value is a file name: an unquoted one followed by ` #` loses the rest
+/// of the line to a comment.
+const FILE_NAME_KEYS: [&str; 1] = ["image"];
+
+/// Rejects an unquoted file name with a ` #` in it: YAML (and map_server) read the rest of
+/// the line as a comment, so `image: map #2.pgm` would silently name `map`.
+fn check_no_comment_in_file_names(text: &str, path: &Path) -> Result<()> {
+    for (i, line) in text.lines().enumerate() {
+        for key in FILE_NAME_KEYS {
+            let Some(value) = line
+                .strip_prefix(key)
+                .and_then(|rest| rest.trim_start().strip_prefix(':'))
+            else {
+                continue;
+            };
+            let value = value.trim_start();
+            if !value.starts_with(['"', '\'', '#']) && value.contains([' ', '\t']) {
+                let before_comment = value.find(" #").or_else(|| value.find("\t#"));
+                if before_comment.is_some() {
+                    return Err(map_err(
+                        path,
+                        format!("line {}", i + 1),
+                        format!(
+                            "`{key}`: an unquoted file name with ` #` in it: YAML reads the \
+                             rest of the line as a comment; quote the name"
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
+    check_no_comment_in_file_names(text, path)?;
     let keys: MapYamlKeys = serde_norway::from_str(text).map_err(|e| {
         let message = e.to_string();
         // The reader appends the position to its message; it becomes the location instead.
         let message = message
             .split_once(" at line ")
-            .map_or(message.as_str(), |(m, _)| m)
-            .to_string();
+            .map_or(message.as_str(), |(m, _)| m);
+        let message = crate::parse_message::without_content(message);
         let location = e.location().map_or_else(
             || "document".to_string(),
             |l| format!("line {} column {}", l.line(), l.column()),
@@ -210,14 +274,14 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
     let number = |key: &str, v: &Value| {
         v.as_f64()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| key_err(key, format!("`{key}` must be a number, got `{}`", show(v))))
+            .ok_or_else(|| key_err(key, format!("`{key}` must be a finite number, got {}", kind(v))))
     };
     let image = match &keys.image {
         Value::String(s) => s.clone(),
         other => {
             return Err(key_err(
                 "image",
-                format!("`image` must be a file name, got `{}`", show(other)),
+                format!("`image` must be a file name, got {}", kind(other)),
             ));
         }
     };
@@ -248,7 +312,7 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
         Some(v) => {
             return Err(key_err(
                 "negate",
-                format!("`negate` must be 0 or 1, got `{}`", show(v)),
+                format!("`negate` must be 0 or 1, got {}", kind_or_number(v)),
             ));
         }
     };
@@ -256,7 +320,15 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
         None | Some((Some("trinary"), _)) => MapMode::Trinary,
         Some((Some("scale"), _)) => MapMode::Scale,
         Some((Some("raw"), _)) => MapMode::Raw,
-        Some((_, v)) => return Err(key_err("mode", format!("unknown `mode` `{}`", show(v)))),
+        Some((_, v)) => {
+            return Err(key_err(
+                "mode",
+                format!(
+                    "`mode` must be `trinary`, `scale` or `raw`, got {}",
+                    kind_or_word(v)
+                ),
+            ));
+        }
     };
     let threshold = |key: &str, v: &Option<Value>, default: f64| {
         v.as_ref().map_or(Ok(default), |v| number(key, v))
@@ -270,8 +342,19 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
         free_thresh: threshold("free_thresh", &keys.free_thresh, 0.196)?,
         mode,
     };
-    if y.resolution <= 0.0 {
-        return Err(map_err(path, "key resolution", "must be > 0"));
+    if !(MIN_LENGTH..=MAX_EXTENT).contains(&y.resolution) {
+        return Err(map_err(
+            path,
+            "key resolution",
+            format!("must lie in [{MIN_LENGTH}, {MAX_EXTENT}] m per pixel"),
+        ));
+    }
+    if y.origin.iter().any(|v| v.abs() > MAX_OBSTACLE_COORDINATE) {
+        return Err(map_err(
+            path,
+            "key origin",
+            format!("coordinates must lie within ±{MAX_OBSTACLE_COORDINATE} m"),
+        ));
     }
     if !(0.0..=1.0).contains(&y.occupied_thresh) || !(0.0..=1.0).contains(&y.free_thresh) {
         return Err(map_err(
@@ -297,8 +380,12 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
     Ok(y)
 }
 
-/// The most pixels a map image may have.
-const MAX_PIXELS: u64 = 1 << 28;
+/// The most pixels a map image may have (8192 × 8192): loading one takes about 24 bytes a
+/// pixel at the peak (the decoded image, the shades, the classes), 1.5 GiB here.
+pub const MAX_PIXELS: u64 = 1 << 26;
+/// The largest map image file (bytes): an uncompressed 16-bit RGBA raster of
+/// [`MAX_PIXELS`], or an ASCII PGM of them, fits.
+pub const MAX_IMAGE_FILE_BYTES: u64 = 8 * MAX_PIXELS + (1 << 20);
 
 /// A decoded map image: per pixel, row-major from the top, the mean of its colour channels
 /// scaled to `[0, 1]` (0 black, 1 white) and whether it is fully opaque.
@@ -310,8 +397,8 @@ struct Shades {
 
 /// Reads a map image in any format `map_server` maps come in — PGM (P2, P5), PPM (P6, also
 /// when saved under a `.pgm` name), PNG, BMP — recognised by its content, not its name.
+/// Errors say where the file is wrong, never what it holds (it may be any file).
 fn read_image(path: &Path) -> Result<Shades> {
-    let io_err = crate::io::io_error(path);
     let not_an_image = || {
         map_err(
             path,
@@ -325,30 +412,37 @@ fn read_image(path: &Path) -> Result<Shades> {
             "pixel data",
             "truncated: the file ends before its last pixel",
         ),
-        ImageError::IoError(e) => io_err(e),
         ImageError::Unsupported(_) => not_an_image(),
-        other => map_err(path, location, other.to_string()),
+        ImageError::Limits(_) => map_err(path, location, "too large to decode"),
+        // The decoders' messages may quote the file's bytes: say only where it failed.
+        _ => map_err(
+            path,
+            location,
+            format!("malformed {location} for its format"),
+        ),
     };
-    let open = || {
-        ImageReader::open(path)
-            .and_then(ImageReader::with_guessed_format)
-            .map_err(&io_err)
+    let bytes = crate::io::read_bytes(path, MAX_IMAGE_FILE_BYTES)?;
+    let reader = || {
+        ImageReader::new(std::io::Cursor::new(bytes.as_slice()))
+            .with_guessed_format()
+            .map_err(crate::io::io_error(path))
     };
-    let reader = open()?;
-    if reader.format().is_none() {
+    let probe = reader()?;
+    if probe.format().is_none() {
         return Err(not_an_image());
     }
-    let (w, h) = reader
+    let (w, h) = probe
         .into_dimensions()
         .map_err(|e| image_err("header", e))?;
     if u64::from(w) * u64::from(h) > MAX_PIXELS {
         return Err(map_err(
             path,
             "header",
-            format!("image too large: {w} x {h}"),
+            format!("image too large: {w} x {h}, more than {MAX_PIXELS} pixels"),
         ));
     }
-    let image = open()?.decode().map_err(|e| image_err("pixel data", e))?;
+    let image = reader()?.decode().map_err(|e| image_err("pixel data", e))?;
+    crate::pnm::check_no_trailing_data(&bytes).map_err(|m| map_err(path, "end of file", m))?;
     // The mean of the colour channels over the format's maximum, and full opacity; 16-bit
     // images keep their precision, 8-bit ones divide by 255 exactly as map_server does.
     let shade = |c: [f64; 4], max: f64| ((c[0] + c[1] + c[2]) / 3.0 / max, c[3] == max);
@@ -389,7 +483,7 @@ impl OccupancyMap {
     /// ```
     pub fn load(yaml_path: impl AsRef<Path>) -> Result<Self> {
         let yaml_path = yaml_path.as_ref();
-        let text = crate::io::read_text(yaml_path)?;
+        let text = crate::io::read_text(yaml_path, crate::io::MAX_MAP_YAML_BYTES)?;
         let y = parse_yaml(&text, yaml_path)?;
         let image = PathBuf::from(&y.image);
         let image = if image.is_absolute() {

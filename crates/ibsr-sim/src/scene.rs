@@ -202,10 +202,24 @@ impl Scene {
     }
 
     /// Parses and validates a scene; `origin` (a file name) prefixes every error message.
+    ///
+    /// A syntax error gives the line, the column and what was expected, but none of the
+    /// text: the only words of it a message repeats are key names (``unknown field
+    /// `colour` ``).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scene> {
-        let parts: SceneParts = toml::from_str(text).map_err(|e| SimError::Syntax {
-            origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+        let parts: SceneParts = toml::from_str(text).map_err(|e| {
+            let message = crate::parse_message::without_content(e.message());
+            let message = match e.span() {
+                Some(span) => {
+                    let (line, column) = crate::parse_message::line_column(text, span.start);
+                    format!("line {line} column {column}: {message}")
+                }
+                None => message,
+            };
+            SimError::Syntax {
+                origin: origin.to_string(),
+                message,
+            }
         })?;
         Scene::new(parts, origin)
     }
@@ -237,7 +251,7 @@ impl Scene {
     pub fn load(path: impl AsRef<Path>) -> Result<Scene> {
         let path = path.as_ref();
         let origin = path.display().to_string();
-        let text = crate::io::read_text(path)?;
+        let text = crate::io::read_text(path, crate::io::MAX_SCENE_FILE_BYTES)?;
         Scene::from_toml_str(&text, &origin)
     }
 

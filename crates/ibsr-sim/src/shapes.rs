@@ -15,12 +15,23 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct Obstacle {
     /// Centre `[x, y]` (m).
+    #[serde(deserialize_with = "exactly_two")]
     pub center: [f64; 2],
     /// Extent along the rectangle's own x and y axes, before rotation (m).
+    #[serde(deserialize_with = "exactly_two")]
     pub size: [f64; 2],
     /// Rotation about the centre (degrees, counter-clockwise).
     #[serde(default)]
     pub angle_deg: f64,
+}
+
+/// Reads a pair `[x, y]`, rejecting a list of any other length (serde's fixed-size arrays
+/// take the first two elements and let some formats, TOML's among them, drop the rest).
+pub(crate) fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let values = Vec::<f64>::deserialize(d)?;
+    <[f64; 2]>::try_from(values.as_slice()).map_err(|_| {
+        serde::de::Error::invalid_length(values.len(), &"exactly two numbers `[x, y]`")
+    })
 }
 
 impl Obstacle {
