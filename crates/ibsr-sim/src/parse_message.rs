@@ -78,7 +78,10 @@ mod tests {
             without_content("invalid value: `root:x:0:0:/bin/sh`\n  |\n1 | secret"),
             "invalid value: (not shown)"
         );
-        assert_eq!(without_content("bad `unterminated secret"), "bad (not shown)");
+        assert_eq!(
+            without_content("bad `unterminated secret"),
+            "bad (not shown)"
+        );
         assert_eq!(without_content("key `a b`"), "key (not shown)");
     }
 

@@ -272,9 +272,12 @@ fn parse_yaml(text: &str, path: &Path) -> Result<MapYaml> {
     })?;
     let key_err = |key: &str, message: String| map_err(path, format!("key {key}"), message);
     let number = |key: &str, v: &Value| {
-        v.as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| key_err(key, format!("`{key}` must be a finite number, got {}", kind(v))))
+        v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
+            key_err(
+                key,
+                format!("`{key}` must be a finite number, got {}", kind(v)),
+            )
+        })
     };
     let image = match &keys.image {
         Value::String(s) => s.clone(),

@@ -322,3 +322,87 @@ fn ring_readings_are_bit_identical_to_cones_computed_one_by_one() {
         }
     }
 }
+
+#[test]
+fn an_obstacle_just_inside_the_farthest_sonars_range_is_seen_among_many() {
+    // More than 32 colliders: the ring pre-selects those within reach of its centre. The
+    // farthest sonar from the centre (rear, (-0.255, 0.027), axis 170°) sees a 0.2 mm box
+    // placed on the line from the centre through that sonar, 0.5 mm inside the sonar's
+    // range: its reading is the analytic distance, not the range.
+    let pose = Pose::new(4.0, 4.0, 0.0);
+    let (apex, _) = sensor(pose, 12);
+    let (mx, my, _) = MOUNTS[12];
+    let offset = mx.hypot(my);
+    let dir = [mx / offset, my / offset];
+    let d = offset + 1.0 - 5e-4;
+    let post = Obstacle::axis_aligned([4.0 + d * dir[0], 4.0 + d * dir[1]], [2e-4, 2e-4]);
+    let mut obstacles: Vec<Obstacle> = (0..33)
+        .map(|i| Obstacle::axis_aligned([7.5, 0.3 + 0.2 * i as f64], [0.05, 0.05]))
+        .collect();
+    obstacles.push(post);
+    let r = readings(obstacles, pose);
+    let expected = common::distance_to_rect(apex, &post);
+    assert!(expected < 1.0 - 4e-4, "{expected}");
+    assert!((r[12] - expected).abs() < TOL, "{} vs {expected}", r[12]);
+}
+
+#[test]
+fn contact_is_measured_against_each_walls_own_geometry() {
+    // The body's front face is 0.2105 m ahead of the axle (docs/design.md §4): a wall 3 mm
+    // beyond it is touching (within 5 mm), one 20 mm beyond is not.
+    let pose = Pose::new(4.0, 4.0, 0.0);
+    for (gap, touching) in [(0.003, true), (0.02, false)] {
+        let wall = Obstacle::axis_aligned([4.0 + 0.2105 + gap + 0.05, 4.0], [0.1, 2.0]);
+        let scene = common::open_scene(8.0, vec![wall], (4.0, 4.0, 0.0));
+        let world = World::with_robot_at(&scene, &PhysicsConfig::default(), pose).unwrap();
+        assert_eq!(world.in_contact(), touching, "gap {gap}");
+    }
+}
+
+#[test]
+fn noise_is_active_exactly_when_a_parameter_is_positive() {
+    let noise = |range_std, dropout| SonarNoise { range_std, dropout };
+    assert!(!noise(0.0, 0.0).is_active());
+    assert!(noise(0.1, 0.0).is_active());
+    assert!(noise(0.0, 0.1).is_active());
+    assert!(noise(0.1, 0.1).is_active());
+}
+
+#[test]
+fn noise_draws_exactly_the_numbers_of_its_definition() {
+    // Written here from the definition: per reading, a dropout draw (if dropout > 0) that
+    // reads the range when below `dropout`, else (if range_std > 0) `r + std·N(0, 1)`
+    // clamped to [0, range]; nothing is drawn for a parameter that is 0.
+    let reference = |noise: &SonarNoise, readings: &mut [f64], rng: &mut ibsr_core::Rng| {
+        for r in readings.iter_mut() {
+            if noise.dropout > 0.0 && rng.uniform() < noise.dropout {
+                *r = 1.0;
+            } else if noise.range_std > 0.0 {
+                *r = (*r + noise.range_std * rng.normal()).clamp(0.0, 1.0);
+            }
+        }
+    };
+    let clean: [f64; 16] = std::array::from_fn(|i| 0.05 * i as f64);
+    for (range_std, dropout) in [(0.05, 0.0), (0.0, 0.5), (0.05, 0.3)] {
+        let noise = SonarNoise { range_std, dropout };
+        for seed in 0..20 {
+            let (mut got, mut want) = (clean, clean);
+            let mut rng = ibsr_core::Rng::new(seed);
+            let mut twin = rng.clone();
+            noise.apply(&mut got, 1.0, &mut rng);
+            reference(&noise, &mut want, &mut twin);
+            assert_eq!(got, want, "{noise:?}, seed {seed}");
+            assert_eq!(rng, twin, "the same numbers were drawn");
+        }
+    }
+    // A dropout probability equal to the drawn number does not drop: the test is `u < p`.
+    let mut rng = ibsr_core::Rng::new(11);
+    let u = rng.clone().uniform();
+    let mut one = [0.25];
+    SonarNoise {
+        range_std: 0.0,
+        dropout: u,
+    }
+    .apply(&mut one, 1.0, &mut rng);
+    assert_eq!(one, [0.25]);
+}
