@@ -20,6 +20,22 @@ fn is_key_name(word: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
+/// The byte offset in `text` of the `quote` that closes a quoted text it continues, skipping
+/// backslash escapes (readers quote strings Rust-style: `"a \"b\""`).
+fn closing(text: &str, quote: char) -> Option<usize> {
+    let mut escaped = false;
+    for (i, c) in text.char_indices() {
+        if escaped {
+            escaped = false;
+        } else if c == '\\' && quote == '"' {
+            escaped = true;
+        } else if c == quote {
+            return Some(i);
+        }
+    }
+    None
+}
+
 /// `message` with every double-quoted text, and every backquoted text that is not a key
 /// name, replaced by `(not shown)`; only its first line (readers append the quoted source
 /// line below it).
@@ -31,7 +47,7 @@ pub(crate) fn without_content(message: &str) -> String {
         let quote = rest[i..].chars().next().unwrap_or('"');
         out.push_str(&rest[..i]);
         let after = &rest[i + 1..];
-        let Some(len) = after.find(quote) else {
+        let Some(len) = closing(after, quote) else {
             // An unterminated quote: everything after it may be content.
             out.push_str("(not shown)");
             return out;
@@ -83,6 +99,10 @@ mod tests {
             "bad (not shown)"
         );
         assert_eq!(without_content("key `a b`"), "key (not shown)");
+        assert_eq!(
+            without_content(r#"string "a = \"secret\" \\", expected x"#),
+            "string (not shown), expected x"
+        );
     }
 
     #[test]

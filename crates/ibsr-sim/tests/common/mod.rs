@@ -51,3 +51,27 @@ pub fn open_scene(size: f64, obstacles: Vec<Obstacle>, start: (f64, f64, f64)) -
     };
     Scene::new(parts, "open test scene").expect("a valid test scene")
 }
+
+/// A fresh directory under the system's temporary folder, removed on drop.
+pub struct TempDir(pub std::path::PathBuf);
+
+impl TempDir {
+    /// A new empty directory whose name contains `tag` and the process id.
+    pub fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("ibsr_sim_{tag}_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        TempDir(d)
+    }
+
+    /// The path of `name` in the directory.
+    pub fn join(&self, name: &str) -> std::path::PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
