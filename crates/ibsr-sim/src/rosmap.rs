@@ -1,19 +1,25 @@
 //! ROS `map_server` occupancy maps (a YAML file and an image) loaded as scenes.
 //!
 //! # The YAML file
-//! A YAML mapping with the keys of `map_server`: `image` (the image file; a relative path is
-//! relative to the YAML file's folder, an absolute one is used as is), `resolution` (m per
+//! A YAML mapping with the keys of `map_server`: `image` (the image file, with map_server's
+//! semantics: a relative path is relative to the YAML file's folder, not the working
+//! directory; an absolute one is used as is; a name with ` #` in it must be quoted, else
+//! YAML reads a comment, and an unquoted one is an error), `resolution` (m per
 //! pixel), `origin: [x, y, yaw]` (the map-frame pose of the lower-left pixel's corner),
 //! and optionally `negate` (0 or 1, default 0), `occupied_thresh` (default 0.65),
 //! `free_thresh` (default 0.196) and `mode` (`trinary`, the default, `scale` or `raw`).
 //! Unknown and duplicate keys are errors; so are thresholds outside `[0, 1]`, a
-//! `free_thresh` above `occupied_thresh`, and a non-zero yaw.
+//! `free_thresh` above `occupied_thresh`, a `resolution` outside [1 µm, 10 km], an `origin`
+//! beyond 10^6 m, and a non-zero yaw. The YAML file is at most 1 MiB and the image at most
+//! [`MAX_IMAGE_FILE_BYTES`], both regular files (a FIFO or a device is refused without
+//! blocking); errors name the file and the place, and show none of its content.
 //!
 //! # The image
 //! Any format map_server reads, recognised by its content whatever its file name: PGM (P2
 //! ASCII, P5 binary, 8 or 16 bits), PPM (P6, which some map bundles save under a `.pgm`
 //! name), PNG (grey, grey + alpha, RGB, RGBA, 8 or 16 bits) and BMP. A colour pixel counts
-//! as the mean of its colour channels.
+//! as the mean of its colour channels. At most [`MAX_PIXELS`] pixels; data after the last
+//! pixel of a PGM or PPM is an error.
 //!
 //! # From pixels to occupancy (map_server's semantics)
 //! A pixel's shade `x ∈ [0, 1]` (0 black, 1 white; samples scaled by the format's maximum)
@@ -468,8 +474,8 @@ fn read_image(path: &Path) -> Result<Shades> {
 }
 
 impl OccupancyMap {
-    /// Loads a `map_server` YAML file and the image it names (a relative `image` path is
-    /// relative to the YAML's folder).
+    /// Loads a `map_server` YAML file and the image it names, as map_server does: a relative
+    /// `image` path is relative to the YAML's folder, an absolute one is used as it is.
     ///
     /// ```
     /// use ibsr_sim::{MapMode, OccupancyMap};

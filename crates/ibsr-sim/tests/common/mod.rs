@@ -58,7 +58,24 @@ pub struct TempDir(pub std::path::PathBuf);
 impl TempDir {
     /// A new empty directory whose name contains `tag` and the process id.
     pub fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("ibsr_sim_{tag}_{}", std::process::id()));
+        Self::under(&std::env::temp_dir(), tag)
+    }
+
+    /// As [`TempDir::new`], but in `/dev/shm` (memory) when the system has it.
+    pub fn in_memory(tag: &str) -> Self {
+        let shm = std::path::PathBuf::from("/dev/shm");
+        Self::under(
+            &if shm.is_dir() {
+                shm
+            } else {
+                std::env::temp_dir()
+            },
+            tag,
+        )
+    }
+
+    fn under(parent: &std::path::Path, tag: &str) -> Self {
+        let d = parent.join(format!("ibsr_sim_{tag}_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         TempDir(d)
