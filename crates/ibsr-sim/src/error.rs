@@ -147,7 +147,7 @@ pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
 
 /// Checks that a parameter is finite, not negative and at most [`MAX_PARAMETER`].
 pub(crate) fn check_non_negative(name: &str, value: f64) -> Result<f64> {
-    if value.is_finite() && value >= 0.0 && value <= MAX_PARAMETER {
+    if (0.0..=MAX_PARAMETER).contains(&value) {
         Ok(value)
     } else {
         Err(SimError::invalid(

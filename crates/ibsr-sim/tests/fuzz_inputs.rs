@@ -308,7 +308,7 @@ fn encode(m: &MapImage) -> Vec<u8> {
     let channels = if m.format == 2 { 3 } else { 1 };
     let wide = m.max > 255 && m.format != 3;
     let sample = |k: usize| match m.sparse {
-        true if k % 23 != 0 => 254,
+        true if !k.is_multiple_of(23) => 254,
         _ => m
             .pixels
             .get(k % m.pixels.len().max(1))
