@@ -4,26 +4,17 @@
 //! naming that field — never accepted to turn into a NaN or an infinity later (rapier's
 //! geometry is single precision: `f32::MAX` ≈ 3.4·10³⁸).
 
+mod common;
+
 use ibsr_core::Env;
 use ibsr_sim::{
     GridTask, GridTaskConfig, MclConfig, OdometryNoise, Scene, SceneParts, SimError, WheelsTask,
     WheelsTaskConfig, World,
 };
 
-/// Values no field accepts: not finite, or finite in `f64` but beyond `f32` or any scene.
-const NEVER: [f64; 7] = [
-    f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    1e39,
-    -1e39,
-    1e308,
-    -1e308,
-];
-
-/// The values a field must reject: [`NEVER`], and -1 unless negative values are allowed.
+/// The values a field must reject: [`common::NEVER_VALID`], and -1 unless negative values are allowed.
 fn bad_values(negative_allowed: bool) -> Vec<f64> {
-    let mut values = NEVER.to_vec();
+    let mut values = common::NEVER_VALID.to_vec();
     if !negative_allowed {
         values.push(-1.0);
     }

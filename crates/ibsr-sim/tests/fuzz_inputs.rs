@@ -106,6 +106,19 @@ const TOML_TOKENS: &[&str] = &[
 /// One edit of a text: (kind, where, what).
 type Edit = (u8, Index, &'static str);
 
+/// The byte range of the line of `bytes` that holds offset `i`, its newline included.
+fn line_at(bytes: &[u8], i: usize) -> std::ops::Range<usize> {
+    let start = bytes[..i]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |k| k + 1);
+    let end = bytes[i..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |k| i + k + 1);
+    start..end
+}
+
 fn apply(text: &str, edits: &[Edit]) -> String {
     let mut bytes = text.as_bytes().to_vec();
     for (kind, at, token) in edits {
@@ -121,28 +134,13 @@ fn apply(text: &str, edits: &[Edit]) -> String {
             }
             3 => {
                 // delete the line there
-                let start = bytes[..i]
-                    .iter()
-                    .rposition(|&b| b == b'\n')
-                    .map_or(0, |k| k + 1);
-                let end = bytes[i..]
-                    .iter()
-                    .position(|&b| b == b'\n')
-                    .map_or(bytes.len(), |k| i + k + 1);
-                bytes.drain(start..end);
+                bytes.drain(line_at(&bytes, i));
             }
             _ => {
                 // duplicate the line there
-                let start = bytes[..i]
-                    .iter()
-                    .rposition(|&b| b == b'\n')
-                    .map_or(0, |k| k + 1);
-                let end = bytes[i..]
-                    .iter()
-                    .position(|&b| b == b'\n')
-                    .map_or(bytes.len(), |k| i + k + 1);
-                let line = bytes[start..end].to_vec();
-                bytes.splice(end..end, line).for_each(drop);
+                let line = line_at(&bytes, i);
+                let (end, copy) = (line.end, bytes[line].to_vec());
+                bytes.splice(end..end, copy).for_each(drop);
             }
         }
     }
@@ -170,15 +168,9 @@ proptest! {
     }
 }
 
-/// Extreme values a generated field sometimes takes instead of an ordinary one.
-const EXTREMES: &[f64] = &[
-    f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    1e39,
-    -1e39,
-    1e308,
-    -1e308,
+/// Extreme values a generated field sometimes takes instead of an ordinary one: those no
+/// field accepts, and values at and around the documented limits.
+const LIMITS: &[f64] = &[
     0.0,
     -0.0,
     5e-324,
@@ -195,7 +187,11 @@ const EXTREMES: &[f64] = &[
 
 /// A number, mostly in `[lo, hi)`, about one time in thirteen an extreme one.
 fn number(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
-    prop_oneof![12 => lo..hi, 1 => select(EXTREMES)]
+    prop_oneof![
+        12 => lo..hi,
+        1 => select(&common::NEVER_VALID[..]),
+        1 => select(LIMITS),
+    ]
 }
 
 fn obstacle() -> impl Strategy<Value = Obstacle> {

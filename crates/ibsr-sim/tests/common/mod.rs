@@ -92,3 +92,15 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// Floats no field of a scene or configuration accepts: not finite, or finite in `f64` but
+/// beyond `f32` (rapier's geometry) or any scene.
+pub const NEVER_VALID: [f64; 7] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    1e39,
+    -1e39,
+    1e308,
+    -1e308,
+];
