@@ -44,15 +44,15 @@ impl SonarTarget {
         &self.shape
     }
 
-    /// Distance from a point to the obstacle's bounding box.
-    pub(crate) fn aabb_distance(&self, p: Vector) -> f32 {
-        aabb_distance(&self.aabb, p)
+    /// The obstacle's bounding box.
+    pub(crate) fn aabb(&self) -> &Aabb {
+        &self.aabb
     }
 }
 
 /// Distance from a point to an AABB (0 inside).
 #[inline]
-fn aabb_distance(aabb: &Aabb, p: Vector) -> f32 {
+pub(crate) fn aabb_distance(aabb: &Aabb, p: Vector) -> f32 {
     let d = (aabb.mins - p).max(p - aabb.maxs).max(Vector::ZERO);
     d.length()
 }

@@ -284,7 +284,7 @@ impl World {
         let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
         let centre = body_pose.translation;
         self.targets.iter().any(|t| {
-            t.aabb_distance(centre) <= reach
+            sonar::aabb_distance(t.aabb(), centre) <= reach
                 && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
                     .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
                     .unwrap_or(false)
