@@ -46,6 +46,7 @@
 
 pub mod cells;
 pub mod config;
+mod crowding;
 pub mod error;
 pub mod generate;
 pub mod grid_task;
@@ -53,7 +54,9 @@ mod io;
 pub mod localisation;
 mod nav;
 pub mod odometry;
+mod parse_message;
 pub mod passability;
+mod pnm;
 pub mod pose;
 pub mod pose_source;
 pub mod render;

@@ -14,7 +14,7 @@
 //! Rapier allows contacts to overlap by at most its allowed linear error (about 1 mm with
 //! the default parameters); the wall tests bound the penetration depth by 5 mm.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use rapier2d::math::Vector;
 use rapier2d::prelude::{
@@ -24,7 +24,7 @@ use rapier2d::prelude::{
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
 use crate::robot::{self, N_SONARS, WheelSpeeds};
-use crate::scene::Scene;
+use crate::scene::{Obstacle, Scene};
 use crate::sonar::{self, SonarTarget};
 
 /// How close (m) the body must come to a wall to count as touching it.
@@ -80,10 +80,16 @@ impl PhysicsConfig {
 /// an empty world, and the same rectangles prepared as sonar targets. A world copies the
 /// collider set (rapier's shapes are shared, not rebuilt) and shares the targets, so it is
 /// the world [`World::with_robot_at`] builds from scratch, entry for entry.
-#[derive(Clone)]
 pub struct Walls {
     colliders: ColliderSet,
     targets: Arc<[SonarTarget]>,
+    /// The colliders as rectangles, for the crowding check.
+    obstacles: Vec<Obstacle>,
+    /// Names the scene in errors.
+    origin: String,
+    /// The contact margins (`f32` bits) at which the crowding check has passed: a world
+    /// built at a margin already checked (every reset of a task) skips it.
+    uncrowded_at: Mutex<Vec<u32>>,
 }
 
 impl Walls {
@@ -102,7 +108,34 @@ impl Walls {
         Walls {
             colliders,
             targets: obstacles.iter().map(SonarTarget::new).collect(),
+            obstacles,
+            origin: format!("scene `{}`", scene.name()),
+            uncrowded_at: Mutex::new(Vec::new()),
         }
+    }
+
+    /// Checks that at most [`crate::scene::MAX_CROWDED_PAIRS`] pairs of the colliders have
+    /// bounding boxes within `margin` (m) of each other (rapier's broad phase keeps a pair for
+    /// each), once per margin.
+    fn check_crowding(&self, margin: f32) -> Result<()> {
+        // A poisoned lock only means another thread panicked while holding it; the list it
+        // guards is still a list of margins that passed.
+        let mut passed = self
+            .uncrowded_at
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if passed.contains(&margin.to_bits()) {
+            return Ok(());
+        }
+        crate::crowding::check_crowding(&self.obstacles, margin).map_err(|message| {
+            SimError::InvalidField {
+                origin: self.origin.clone(),
+                field: "obstacles".into(),
+                message,
+            }
+        })?;
+        passed.push(margin.to_bits());
+        Ok(())
     }
 }
 
@@ -137,6 +170,11 @@ impl std::fmt::Debug for World {
 
 impl World {
     /// Builds the world of `scene` with the robot at the scene's start pose.
+    ///
+    /// Fails with [`SimError::InvalidField`] (`obstacles`) if more than
+    /// [`crate::scene::MAX_CROWDED_PAIRS`] pairs of the scene's colliders lie within
+    /// rapier's contact margins of each other (which grow with `config.dt`), before anything
+    /// is allocated for them.
     pub fn new(scene: &Scene, config: &PhysicsConfig) -> Result<World> {
         Self::with_robot_at(scene, config, scene.start_pose())
     }
@@ -178,6 +216,9 @@ impl World {
         physics
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
+        // rapier loosens each collider's box by half the prediction distance and by its
+        // change-detection skin (4 cm) before pairing them: count the pairs it will keep.
+        walls.check_crowding(physics.integration_parameters.prediction_distance() / 2.0 + 0.04)?;
         // The static colliders, as `Walls::new` inserted them into an empty set: the same
         // handles and pending changes as inserting them here one by one.
         physics.colliders = walls.colliders.clone();
@@ -309,7 +350,7 @@ impl World {
         let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
         let centre = body_pose.translation;
         self.targets.iter().any(|t| {
-            t.aabb_distance(centre) <= reach
+            sonar::aabb_distance(t.aabb(), centre) <= reach
                 && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
                     .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
                     .unwrap_or(false)

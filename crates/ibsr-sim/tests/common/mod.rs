@@ -51,3 +51,56 @@ pub fn open_scene(size: f64, obstacles: Vec<Obstacle>, start: (f64, f64, f64)) -
     };
     Scene::new(parts, "open test scene").expect("a valid test scene")
 }
+
+/// A fresh directory under the system's temporary folder, removed on drop.
+pub struct TempDir(pub std::path::PathBuf);
+
+impl TempDir {
+    /// A new empty directory whose name contains `tag` and the process id.
+    pub fn new(tag: &str) -> Self {
+        Self::under(&std::env::temp_dir(), tag)
+    }
+
+    /// As [`TempDir::new`], but in `/dev/shm` (memory) when the system has it.
+    pub fn in_memory(tag: &str) -> Self {
+        let shm = std::path::PathBuf::from("/dev/shm");
+        Self::under(
+            &if shm.is_dir() {
+                shm
+            } else {
+                std::env::temp_dir()
+            },
+            tag,
+        )
+    }
+
+    fn under(parent: &std::path::Path, tag: &str) -> Self {
+        let d = parent.join(format!("ibsr_sim_{tag}_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        TempDir(d)
+    }
+
+    /// The path of `name` in the directory.
+    pub fn join(&self, name: &str) -> std::path::PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Floats no field of a scene or configuration accepts: not finite, or finite in `f64` but
+/// beyond `f32` (rapier's geometry) or any scene.
+pub const NEVER_VALID: [f64; 7] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    1e39,
+    -1e39,
+    1e308,
+    -1e308,
+];
