@@ -1,10 +1,11 @@
-"""The ``ibsr`` command line: ``ibsr reproduce``, ``ibsr sweep``, ``ibsr report``, ``ibsr scenes``,
-``ibsr info``.
+"""The ``ibsr`` command line: ``ibsr reproduce``, ``ibsr sweep``, ``ibsr claims``,
+``ibsr report``, ``ibsr scenes``, ``ibsr info``.
 
 This module only parses arguments and calls :mod:`ibsr.experiment`. Each subcommand's
 options are generated from one dataclass of documented fields (the style of cleanrl's
-``dqn.py``): ``reproduce`` and ``sweep`` from :class:`ibsr.experiment.ReproduceArgs` and
-:class:`ibsr.experiment.SweepArgs`, so the help text, the defaults and the Python API
+``dqn.py``): ``reproduce``, ``sweep`` and ``claims`` from
+:class:`ibsr.experiment.ReproduceArgs`, :class:`ibsr.experiment.SweepArgs` and
+:class:`ibsr.experiment.ClaimsArgs`, so the help text, the defaults and the Python API
 (``ibsr.experiment.reproduce(ReproduceArgs(...))``) can never drift apart.
 """
 
@@ -92,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
             "run the paper's experiment (both scenes, 3 learners)",
         ),
         ("sweep", experiment.SweepArgs, "sweep learner parameters and plot their effect"),
+        (
+            "claims",
+            experiment.ClaimsArgs,
+            "test the paper's claims on every reconstruction of its gaps and the controls",
+        ),
         ("scenes", ScenesArgs, "list, print or draw scenes"),
     ):
         p = sub.add_parser(
@@ -157,6 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             experiment.reproduce(args, progress=sys.stderr)
         elif ns.command == "sweep":
             experiment.sweep(args, progress=sys.stderr)
+        elif ns.command == "claims":
+            experiment.claims(args, progress=sys.stderr)
         elif ns.command == "scenes":
             _scenes(args)
     except (ibsr.IbsrError, experiment.StudyError, ValueError, OSError) as e:

@@ -40,7 +40,11 @@ configurations, parameter grids), :mod:`~ibsr.experiment.scenes`,
 optional extras are imported by :mod:`~ibsr.experiment.extras`),
 :mod:`~ibsr.experiment.progress`, :mod:`~ibsr.experiment.environment` (the versions on
 record), and the two experiments :mod:`~ibsr.experiment.comparison` (``reproduce``) and
-:mod:`~ibsr.experiment.parameter_sweep` (``sweep``). Figures are :mod:`ibsr.plots`.
+:mod:`~ibsr.experiment.parameter_sweep` (``sweep``). The paper's claims as predicates are
+:mod:`~ibsr.experiment.claims`, the readings of its gaps
+:mod:`~ibsr.experiment.reconstructions`, and ``ibsr claims`` runs them
+(:mod:`~ibsr.experiment.claims_study`; files :mod:`~ibsr.experiment.claim_report`,
+:mod:`~ibsr.experiment.claim_figures`). Figures are :mod:`ibsr.plots`.
 
 Beyond one machine: an experiment's units (one seeded run of one condition,
 :mod:`~ibsr.experiment.units`, run by :mod:`~ibsr.experiment.worker`) go into its run store
@@ -52,6 +56,8 @@ every file is built from the store, which is what makes ``--resume`` and ``ibsr 
 """
 
 from ibsr.experiment.backends import LocalBackend
+from ibsr.experiment.claims import CLAIMS, ClaimSpec, Test, evaluate_claims
+from ibsr.experiment.claims_study import ClaimsArgs, ClaimsStudy, claims
 from ibsr.experiment.comparison import ReproduceResult, reproduce, write_reproduce_report
 from ibsr.experiment.condition import ConditionResult, run_condition
 from ibsr.experiment.config import (
@@ -97,6 +103,7 @@ from ibsr.experiment.units import Chunk, ConditionSpec, Protocol, StudyError, Un
 from ibsr.experiment.writers import write_csv, write_curves_csv, write_json, write_text
 
 __all__ = [
+    "CLAIMS",
     "CURVE_RESAMPLES",
     "DEFAULT_RUNS",
     "PAPER_LEARNERS",
@@ -104,6 +111,9 @@ __all__ = [
     "STORE_FILE",
     "SWEEP_METRICS",
     "Chunk",
+    "ClaimSpec",
+    "ClaimsArgs",
+    "ClaimsStudy",
     "ConditionResult",
     "ConditionSpec",
     "ConfigMismatchError",
@@ -117,15 +127,18 @@ __all__ = [
     "StudyError",
     "SweepArgs",
     "SweepResult",
+    "Test",
     "UnitError",
     "best_run",
     "check_scenes",
+    "claims",
     "curve_bands",
     "describe_builtin_scenes",
     "draw_builtin_scenes",
     "environment_info",
     "episode_columns",
     "episodes_rows",
+    "evaluate_claims",
     "learner_config",
     "load_scene",
     "make_backend",

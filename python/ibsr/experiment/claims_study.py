@@ -1,0 +1,330 @@
+"""``ibsr claims``: run the reconstructions and controls, test the paper's claims on them.
+
+The study has two stages, each a set of run stores in the output directory
+(``DIR/around-default/``, ``DIR/around-match/``), run by the experiment package's own
+driver and backends (:func:`~ibsr.experiment.study.open_store`,
+:func:`~ibsr.experiment.study.run_study`): one store per protocol (task, scenes, task
+overrides, run options), holding every learner and learner-override condition that shares
+it, so a condition needed by two reconstructions runs once.
+
+1. *Around the default*: the library's default reconstruction and each one-factor change of
+   it (:func:`~ibsr.experiment.reconstructions.one_factor_products`), with the controls on the
+   default.
+2. *Around the match*: the reconstruction that best matches the paper's described shapes —
+   for every factor, the level whose one-factor change scored best on the ``shape`` claims
+   (holds minus fails), if it beat the default — and each one-factor change of it, with the
+   controls. The match is chosen by shapes alone, never by which learner it favours, and it
+   is the headline of the README.
+
+Then every claim of :data:`~ibsr.experiment.claims.CLAIMS` is evaluated on every
+reconstruction and the files are written (:mod:`~ibsr.experiment.claim_report`). Running the
+same command on the same ``--out`` again resumes the stores and runs nothing already stored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import ibsr
+from ibsr.experiment.claim_report import write_claims_report
+from ibsr.experiment.claims import SCENE_1, SCENE_2, evaluate_claims, shape_score
+from ibsr.experiment.config import learner_config
+from ibsr.experiment.reconstructions import (
+    CONTROLS,
+    DEFAULT_LEVELS,
+    FACTORS,
+    Reconstruction,
+    one_factor_products,
+    unavailable,
+)
+from ibsr.experiment.records import RunArrays
+from ibsr.experiment.settings import BACKENDS, PAPER_LEARNERS, SEED_LIMIT, ReproduceArgs
+from ibsr.experiment.store import STORE_FILE
+from ibsr.experiment.study import (
+    backend_for,
+    open_store,
+    protocol_of,
+    recorded_arguments,
+    run_study,
+)
+from ibsr.experiment.units import ConditionSpec
+from ibsr.experiment.writers import file_slug
+
+__all__ = [
+    "CLAIMS_QUICK",
+    "DEFAULT_CLAIM_RUNS",
+    "ClaimsArgs",
+    "ClaimsStudy",
+    "claims",
+    "match_levels",
+]
+
+#: Runs per condition by task: the default study (about 170 conditions) then takes about
+#: 15 minutes on 2 cores (measured; see docs/claims.md).
+DEFAULT_CLAIM_RUNS = {"grid": 24, "wheels": 8, "gridworld": 24}
+#: What ``--quick`` changes among the options left at their defaults.
+CLAIMS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
+#: The run store experiment name of a claims study's stores.
+EXPERIMENT = "claims"
+
+
+def _help(text: str, **more: object) -> dict[str, object]:
+    return {"help": text, **more}
+
+
+@dataclass(frozen=True)
+class ClaimsArgs:
+    """Test the paper's claims: run every reconstruction of its gaps (one factor at a time
+    around the default and around the best match to the paper's shapes) and the controls,
+    and write claims.json, claims.md and the figures in the paper's layout."""
+
+    seed: int = field(default=1, metadata=_help("base seed; run i uses a seed derived from it"))
+    runs: int | None = field(
+        default=None,
+        metadata=_help(
+            "seeded runs per condition (default: "
+            + ", ".join(f"{n} for {t}" for t, n in DEFAULT_CLAIM_RUNS.items())
+            + f"; --quick: {CLAIMS_QUICK['runs']})"
+        ),
+    )
+    episodes: int = field(default=6, metadata=_help("episodes per run (Q carries over)"))
+    steps: int = field(default=3600, metadata=_help("steps per episode"))
+    quick: bool = field(
+        default=False,
+        metadata=_help(
+            f"a run of under a minute: {CLAIMS_QUICK['runs']} runs of "
+            f"{CLAIMS_QUICK['episodes']} episodes x {CLAIMS_QUICK['steps']} steps"
+        ),
+    )
+    out: str | None = field(
+        default=None,
+        metadata=_help("output directory (default runs/claims__<seed>); resumed if it exists"),
+    )
+    threads: int | None = field(default=None, metadata=_help("worker threads (default: all)"))
+    bootstrap: int = field(default=4000, metadata=_help("bootstrap resamples per interval"))
+    no_figures: bool = field(default=False, metadata=_help("write no PNG figures"))
+    backend: str = field(
+        default="local", metadata=_help("local threads or a Ray cluster", choices=BACKENDS)
+    )
+    ray_address: str | None = field(
+        default=None, metadata=_help("the Ray cluster to run on", metavar="ADDR")
+    )
+    chunk_runs: int = field(default=4, metadata=_help("runs per task of the backend"))
+
+
+def _resolve(args: ClaimsArgs) -> ClaimsArgs:
+    if args.quick:
+        defaults = {f.name: f.default for f in dataclasses.fields(ClaimsArgs)}
+        changes: dict[str, Any] = {
+            k: v for k, v in CLAIMS_QUICK.items() if getattr(args, k) == defaults[k]
+        }
+        args = dataclasses.replace(args, **changes)
+    return args
+
+
+def _validate(args: ClaimsArgs) -> None:
+    if not 0 <= args.seed < SEED_LIMIT:
+        raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
+    for name in ("episodes", "steps", "bootstrap", "chunk_runs"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
+    if args.episodes < 2:
+        raise ValueError("--episodes must be at least 2: the claims compare episodes")
+    if args.runs is not None and args.runs < 1:
+        raise ValueError(f"--runs must be at least 1, got {args.runs}")
+    if args.threads is not None and args.threads < 1:
+        raise ValueError(f"--threads must be at least 1, got {args.threads}")
+
+
+def match_levels(
+    centre: Reconstruction, scores: Mapping[str, int], products: Sequence[Reconstruction]
+) -> dict[str, str]:
+    """The levels of the best match: per factor, the level of the best-scoring one-factor
+    change of ``centre`` among ``products`` (by name in ``scores``) if it scored above
+    ``centre``; the first such level on ties."""
+    levels = dict(centre.levels)
+    for f in FACTORS:
+        best, best_score = centre.levels[f], scores[centre.name]
+        for r in products:
+            if r.name in scores and r.around == centre.name and r.levels[f] != centre.levels[f]:
+                if scores[r.name] > best_score:
+                    best, best_score = r.levels[f], scores[r.name]
+        levels[f] = best
+    return levels
+
+
+@dataclass
+class ClaimsStudy:
+    """What ``ibsr claims`` ran and found: the reconstructions (by name, in order, with the
+    stage and the name of an identical earlier one), their runs, their claims, the skipped
+    ones with the reason, the controls that exist, and the headline's name."""
+
+    out: Path
+    args: ClaimsArgs
+    reconstructions: dict[str, Reconstruction] = field(default_factory=dict)
+    stages: dict[str, str] = field(default_factory=dict)
+    same_as: dict[str, str] = field(default_factory=dict)
+    skipped: dict[str, tuple[Reconstruction, str]] = field(default_factory=dict)
+    runs: dict[str, dict[str, dict[str, RunArrays]]] = field(default_factory=dict)
+    results: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    controls: tuple[str, ...] = ()
+    with_controls: tuple[str, ...] = ()
+    headline: str = "default"
+    files: list[Path] = field(default_factory=list)
+
+
+class _Runner:
+    """Runs the conditions of reconstructions into stage stores, each condition once."""
+
+    def __init__(self, args: ClaimsArgs, out: Path, progress: IO[str] | None) -> None:
+        self.args = args
+        self.out = out
+        self.progress = progress
+        self.backend = backend_for(args)  # type: ignore[arg-type]
+        # (protocol key, condition key) -> the condition's runs
+        self.known: dict[tuple[str, str], RunArrays] = {}
+
+    def _spec(self, recon: Reconstruction, scene: str, learner: str) -> ConditionSpec:
+        return ConditionSpec(
+            recon.scenes[scene], recon.task, learner, recon.learner_params(learner)
+        )
+
+    def run_stage(self, stage: str, todo: Sequence[tuple[Reconstruction, tuple[str, ...]]]) -> None:
+        """Run every condition of ``todo`` (reconstruction, learners) not yet run."""
+        groups: dict[str, tuple[Reconstruction, list[ConditionSpec]]] = {}
+        for recon, learners in todo:
+            for scene in (SCENE_1, SCENE_2):
+                for lr in learners:
+                    spec = self._spec(recon, scene, lr)
+                    if (recon.protocol_key, spec.key) in self.known:
+                        continue
+                    _, specs = groups.setdefault(recon.protocol_key, (recon, []))
+                    if spec not in specs:
+                        specs.append(spec)
+        for i, (key, (recon, specs)) in enumerate(groups.items()):
+            where = self.out / stage / f"{i:02d}-{file_slug(recon.name.replace('+', '_'))}"
+            self._run_group(where, key, recon, specs)
+
+    def _run_group(
+        self, where: Path, key: str, recon: Reconstruction, specs: list[ConditionSpec]
+    ) -> None:
+        a = self.args
+        n_runs = a.runs or DEFAULT_CLAIM_RUNS[recon.task]
+        rargs = ReproduceArgs(
+            exp_name=EXPERIMENT,
+            seed=a.seed,
+            runs=n_runs,
+            task=recon.task,
+            episodes=a.episodes,
+            steps=a.steps,
+            scenes=tuple(recon.scenes.values()),
+            learners=tuple(dict.fromkeys(s.learner for s in specs)),
+            out=str(where),
+            resume=str(where) if (where / STORE_FILE).exists() else None,
+            threads=a.threads,
+            bootstrap=a.bootstrap,
+            no_trajectory=True,
+            no_figures=True,
+            backend=a.backend,
+            ray_address=a.ray_address,
+            chunk_runs=a.chunk_runs,
+            **recon.run_options,
+        )
+        config = {
+            "arguments": recorded_arguments(rargs),
+            "seed": a.seed,
+            "protocol": key,
+            "task_params": recon.task_params,
+            "learners": [learner_config(s.learner, s.params) for s in specs],
+        }
+        with open_store(rargs, experiment=EXPERIMENT, config=config, conditions=specs) as store:
+            protocol = protocol_of(rargs, recon.task_params, record_trajectory=False)
+            run_study(
+                store, protocol, self.backend, chunk_runs=a.chunk_runs, progress=self.progress
+            )
+            for condition_id, spec in store.conditions():
+                self.known[(key, spec.key)] = store.load_arrays(condition_id, n_runs)[0]
+
+    def runs_of(self, recon: Reconstruction, learners: tuple[str, ...]) -> dict[str, Any]:
+        """``runs[paper scene][learner]`` of a reconstruction whose conditions were run."""
+        return {
+            scene: {
+                lr: self.known[(recon.protocol_key, self._spec(recon, scene, lr).key)]
+                for lr in learners
+            }
+            for scene in (SCENE_1, SCENE_2)
+        }
+
+
+def _stage(
+    study: ClaimsStudy,
+    runner: _Runner,
+    stage: str,
+    products: Sequence[Reconstruction],
+    with_controls: Reconstruction,
+) -> None:
+    """Run and evaluate the products not seen before (by levels), the controls on one."""
+    seen = {r.key: name for name, r in study.reconstructions.items()}
+    todo = []
+    for recon in products:
+        if recon.key in seen:
+            study.same_as.setdefault(recon.name, seen[recon.key])
+            continue
+        reason = unavailable(recon)
+        if reason is not None:
+            study.skipped.setdefault(recon.name, (recon, reason))
+            continue
+        seen[recon.key] = recon.name
+        study.reconstructions[recon.name] = recon
+        study.stages[recon.name] = stage
+        learners = PAPER_LEARNERS + (study.controls if recon is with_controls else ())
+        todo.append((recon, learners))
+    if with_controls.name in study.same_as and study.controls:
+        todo.append((with_controls, study.controls))
+    runner.run_stage(stage, todo)
+    for recon, _ in todo:
+        if recon.name in study.same_as:
+            continue
+        runs = runner.runs_of(recon, PAPER_LEARNERS)
+        study.runs[recon.name] = runs
+        study.results[recon.name] = evaluate_claims(
+            runs, seed=study.args.seed, n_resamples=study.args.bootstrap
+        )
+    if study.controls and with_controls.name not in study.skipped:
+        target = study.reconstructions[study.same_as.get(with_controls.name, with_controls.name)]
+        full = runner.runs_of(target, PAPER_LEARNERS + study.controls)
+        study.runs[target.name] = full
+        study.with_controls += (target.name,)
+
+
+def _existing_controls() -> tuple[str, ...]:
+    names = set(ibsr.Agent.presets())
+    return tuple(c for c in CONTROLS if c in names)
+
+
+def claims(
+    args: ClaimsArgs, *, stream: IO[str] | None = None, progress: IO[str] | None = None
+) -> ClaimsStudy:
+    """Run the claims study of ``args`` (see the module) and write its files into
+    ``args.out`` (default ``runs/claims__<seed>``): ``claims.json``, ``claims.md`` and, unless
+    ``no_figures``, the figures of the headline and default reconstructions."""
+    args = _resolve(args)
+    _validate(args)
+    out = Path(args.out) if args.out else Path("runs") / f"claims__{args.seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    study = ClaimsStudy(out=out, args=args, controls=_existing_controls())
+    runner = _Runner(args, out, progress)
+
+    default = Reconstruction("default", DEFAULT_LEVELS)
+    first = one_factor_products(default)
+    _stage(study, runner, "around-default", first, default)
+    scores = {name: shape_score(res) for name, res in study.results.items()}
+    match = Reconstruction("paper-match", match_levels(default, scores, first))
+    _stage(study, runner, "around-match", one_factor_products(match), match)
+    study.headline = study.same_as.get(match.name, match.name)
+    write_claims_report(study, stream=stream)
+    return study
