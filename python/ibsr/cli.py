@@ -164,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif ns.command == "sweep":
             experiment.sweep(args, progress=sys.stderr)
         elif ns.command == "claims":
-            experiment.claims(args, progress=sys.stderr)
+            experiment.run_claims(args, progress=sys.stderr)
         elif ns.command == "scenes":
             _scenes(args)
     except (ibsr.IbsrError, experiment.StudyError, ValueError, OSError) as e:

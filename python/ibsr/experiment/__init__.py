@@ -57,7 +57,7 @@ every file is built from the store, which is what makes ``--resume`` and ``ibsr 
 
 from ibsr.experiment.backends import LocalBackend
 from ibsr.experiment.claims import CLAIMS, ClaimSpec, Test, evaluate_claims
-from ibsr.experiment.claims_study import ClaimsArgs, ClaimsStudy, claims
+from ibsr.experiment.claims_study import ClaimsArgs, ClaimsStudy, run_claims
 from ibsr.experiment.comparison import ReproduceResult, reproduce, write_reproduce_report
 from ibsr.experiment.condition import ConditionResult, run_condition
 from ibsr.experiment.config import (
@@ -131,7 +131,7 @@ __all__ = [
     "UnitError",
     "best_run",
     "check_scenes",
-    "claims",
+
     "curve_bands",
     "describe_builtin_scenes",
     "draw_builtin_scenes",
@@ -152,6 +152,7 @@ __all__ = [
     "plan_chunks",
     "report",
     "reproduce",
+    "run_claims",
     "run_condition",
     "run_name",
     "run_study",

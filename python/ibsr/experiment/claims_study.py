@@ -59,7 +59,7 @@ __all__ = [
     "DEFAULT_CLAIM_RUNS",
     "ClaimsArgs",
     "ClaimsStudy",
-    "claims",
+    "run_claims",
     "match_levels",
 ]
 
@@ -306,7 +306,7 @@ def _existing_controls() -> tuple[str, ...]:
     return tuple(c for c in CONTROLS if c in names)
 
 
-def claims(
+def run_claims(
     args: ClaimsArgs, *, stream: IO[str] | None = None, progress: IO[str] | None = None
 ) -> ClaimsStudy:
     """Run the claims study of ``args`` (see the module) and write its files into
