@@ -7,9 +7,17 @@ import math
 import numpy as np
 import pytest
 
+import ibsr
 from ibsr.experiment import claims as cl
 from ibsr.experiment.claims_study import match_levels
-from ibsr.experiment.reconstructions import DEFAULT_LEVELS, Reconstruction, one_factor_products
+from ibsr.experiment.config import learner_config
+from ibsr.experiment.reconstructions import (
+    DEFAULT_LEVELS,
+    PAPER_SELECTOR,
+    SIGNFIX_SELECTOR,
+    Reconstruction,
+    one_factor_products,
+)
 from ibsr.experiment.records import RunArrays
 
 RUNS, EPISODES, STEPS = 8, 6, 1200
@@ -248,14 +256,14 @@ def test_the_match_takes_per_factor_the_level_that_scored_best_above_the_default
     products = one_factor_products(centre)
     scores = {r.name: 0 for r in products}
     scores["default+goal=cell"] = 3
-    scores["default+selector=w1"] = 2
+    scores["default+selector=signfix"] = 2
     scores["default+selector=paper"] = 5
     scores["default+task=wheels"] = -1
     levels = match_levels(centre, scores, products)
     assert levels == {**DEFAULT_LEVELS, "goal": "cell", "selector": "paper"}
     # Products that were not run (absent from the scores) are never chosen.
     del scores["default+selector=paper"]
-    assert match_levels(centre, scores, products)["selector"] == "w1"
+    assert match_levels(centre, scores, products)["selector"] == "signfix"
 
 
 def test_one_factor_products_change_exactly_one_factor():
@@ -267,3 +275,13 @@ def test_one_factor_products_change_exactly_one_factor():
         assert len(changed) == 1 and p.name == f"c+{changed[0]}={p.levels[changed[0]]}"
     with pytest.raises(ValueError, match="no level"):
         Reconstruction("x", {**DEFAULT_LEVELS, "cell": "0.3"})
+
+
+@pytest.mark.parametrize(
+    ("overrides", "preset"),
+    [(PAPER_SELECTOR, "tosl-ibsr-paper"), (SIGNFIX_SELECTOR, "tosl-ibsr-signfix")],
+)
+def test_the_selector_levels_are_the_selector_presets(overrides, preset):
+    mine = learner_config("tosl-ibsr", overrides)
+    theirs = ibsr.Agent.preset_config(preset)
+    assert {**mine, "name": preset} == theirs

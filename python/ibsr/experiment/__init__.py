@@ -131,7 +131,6 @@ __all__ = [
     "UnitError",
     "best_run",
     "check_scenes",
-
     "curve_bands",
     "describe_builtin_scenes",
     "draw_builtin_scenes",

@@ -59,8 +59,8 @@ __all__ = [
     "DEFAULT_CLAIM_RUNS",
     "ClaimsArgs",
     "ClaimsStudy",
-    "run_claims",
     "match_levels",
+    "run_claims",
 ]
 
 #: Runs per condition by task: the default study (about 170 conditions) then takes about

@@ -29,6 +29,8 @@ __all__ = [
     "CONTROLS",
     "DEFAULT_LEVELS",
     "FACTORS",
+    "PAPER_SELECTOR",
+    "SIGNFIX_SELECTOR",
     "Level",
     "Reconstruction",
     "one_factor_products",
@@ -48,11 +50,13 @@ class Level:
     learner_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
 
-_PAPER_SELECTOR = {
-    "heuristic_weight": 1.0,
-    "heuristic_sign": "paper_literal",
-    "selection": "argmax",
-}
+# TOSL-iBSR's selector readings, as overrides of the tosl-ibsr preset: the same
+# configurations as the presets tosl-ibsr-signfix and tosl-ibsr-paper (docs/design.md §12.1),
+# kept under the learner's own name so that the claims find TOSL-iBSR in every reconstruction.
+#: The sign-corrected paper selector: subtract w·I, w = 1, argmax.
+SIGNFIX_SELECTOR = {"heuristic_weight": 1.0, "selection": "argmax"}
+#: The paper's selector as printed: + w·I, w = 1, argmax.
+PAPER_SELECTOR = {**SIGNFIX_SELECTOR, "heuristic_sign": "paper_literal"}
 
 #: The factors and their levels, in the order of the reconstruction names.
 FACTORS: dict[str, dict[str, Level]] = {
@@ -71,7 +75,7 @@ FACTORS: dict[str, dict[str, Level]] = {
     },
     "latch": {
         "5": Level("the reference framework's latch after 5 consecutive goal steps"),
-        "1": Level("latch at the first arrival", run={"latch_steps": 1}),
+        "first": Level("latch at the first arrival", run={"latch_steps": 0}),
     },
     "nc": {
         "sonars": Level("n_c = the number of sonars closer than d"),
@@ -86,13 +90,13 @@ FACTORS: dict[str, dict[str, Level]] = {
     },
     "selector": {
         "w5": Level("subtract w·I, w = 5, sampled (the library's default)"),
-        "w1": Level(
-            "subtract w·I, w = 1 (the corrected sign, the paper's weight), sampled",
-            learner_params={"tosl-ibsr": {"heuristic_weight": 1.0}},
+        "signfix": Level(
+            "subtract w·I, w = 1, argmax: the paper's selector with the sign corrected",
+            learner_params={"tosl-ibsr": SIGNFIX_SELECTOR},
         ),
         "paper": Level(
-            "the paper's literal +I, w = 1, argmax",
-            learner_params={"tosl-ibsr": _PAPER_SELECTOR},
+            "the paper's literal +w·I, w = 1, argmax",
+            learner_params={"tosl-ibsr": PAPER_SELECTOR},
         ),
     },
 }

@@ -1,0 +1,97 @@
+"""``ibsr claims --quick`` end to end: every claim evaluated on every reconstruction that
+ran, the controls present, the files in the issue's schema, and a second run resumed."""
+
+import json
+import math
+
+import pytest
+from cli_helpers import ibsr
+
+from ibsr.experiment.claims import CLAIMS, VERDICTS
+from ibsr.experiment.reconstructions import CONTROLS, FACTORS
+from ibsr.experiment.settings import PAPER_LEARNERS
+
+CLAIM_KEYS = {"id", "text", "scene", "reconstruction", "measure", "value", "ci95", "verdict"}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("claims")
+    result = ibsr("claims", "--quick", "--out", str(out), timeout=300)
+    assert result.returncode == 0, result.stderr
+    return out, result
+
+
+def test_claims_json_has_the_issues_schema(quick):
+    out, _ = quick
+    doc = json.loads((out / "claims.json").read_text())
+    assert set(doc) == {"claims", "reconstructions", "controls", "optimal_moves"}
+    for row in doc["claims"]:
+        assert set(row) == CLAIM_KEYS
+        assert isinstance(row["value"], float) and math.isfinite(row["value"])
+        lo, hi = row["ci95"]
+        assert math.isfinite(lo) and math.isfinite(hi) and lo <= hi
+        assert row["verdict"] in VERDICTS
+
+
+def test_every_claim_is_evaluated_on_every_reconstruction_that_ran(quick):
+    out, _ = quick
+    doc = json.loads((out / "claims.json").read_text())
+    ran = [n for n, r in doc["reconstructions"].items() if "stage" in r]
+    assert "default" in ran
+    evaluated = {(row["id"], row["reconstruction"]) for row in doc["claims"]}
+    assert evaluated == {(c.id, name) for c in CLAIMS for name in ran}
+    assert len(doc["claims"]) == len(CLAIMS) * len(ran)
+    # Each reconstruction names every factor's level; the others say why they did not run
+    # or which identical one did.
+    for name, r in doc["reconstructions"].items():
+        assert set(r["levels"]) == set(FACTORS)
+        assert ("stage" in r) + ("unavailable" in r) + ("same_as" in r) == 1, name
+    headlines = [n for n, r in doc["reconstructions"].items() if r.get("headline")]
+    assert len(headlines) == 1
+    default = doc["reconstructions"]["default"]
+    assert default["task"] == "grid" and default["task_config"]["reward"]["goal_reward"] == 10
+
+
+def test_the_controls_are_present(quick):
+    out, _ = quick
+    doc = json.loads((out / "claims.json").read_text())
+    assert "default" in doc["controls"]
+    for scenes in doc["controls"].values():
+        assert set(scenes) == {"maze4x4", "scatter6x6"}
+        for learners in scenes.values():
+            assert set(learners) == set(PAPER_LEARNERS) | set(CONTROLS)
+            for m in learners.values():
+                assert 0.0 <= m["success_rate"]["mean"] <= 1.0
+
+
+def test_claims_md_is_the_matrix_and_the_figures_follow_the_paper(quick):
+    out, result = quick
+    text = (out / "claims.md").read_text()
+    for c in CLAIMS:
+        assert f"`{c.id}`" in text
+    doc = json.loads((out / "claims.json").read_text())
+    headline = next(n for n, r in doc["reconstructions"].items() if r.get("headline"))
+    assert f"**{headline}**" in text
+    figures = {p.name for p in out.glob("figures/*/*.png")}
+    for scene, first in (("maze4x4", 5), ("scatter6x6", 10)):
+        assert f"fig{first:02d}_{scene}.png" in figures
+        assert f"fig{first + 4:02d}_{scene}_episodes.png" in figures
+        for k, learner in enumerate(PAPER_LEARNERS):
+            assert f"fig{first + 1 + k:02d}_{scene}_{learner}.png" in figures
+    assert f"headline: {headline}" in result.stdout
+
+
+def test_a_second_run_on_the_same_directory_resumes_and_writes_the_same_claims(quick, tmp_path):
+    out, _ = quick
+    before = (out / "claims.json").read_bytes()
+    again = ibsr("claims", "--quick", "--out", str(out), "--no-figures", timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert (out / "claims.json").read_bytes() == before
+    assert "runs/s" not in again.stderr  # nothing was run
+
+
+def test_bad_options_fail_before_anything_runs(tmp_path):
+    bad = ibsr("claims", "--episodes", "1", "--out", str(tmp_path / "x"))
+    assert bad.returncode == 2 and "--episodes must be at least 2" in bad.stderr
+    assert not (tmp_path / "x").exists()
