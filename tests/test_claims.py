@@ -43,6 +43,9 @@ def arrays(curves, reached=None, cpu_per_step=1e-6):
         cpu_learner_s=np.zeros(n),
         cpu_env_s=np.zeros(n),
         cpu_total_s=np.asarray(cpu_per_step, float) * steps,
+        wall_learner_s=np.zeros(n),
+        wall_env_s=np.zeros(n),
+        wall_total_s=np.asarray(cpu_per_step, float) * steps,
         steps=steps,
     )
 
@@ -285,3 +288,14 @@ def test_the_selector_levels_are_the_selector_presets(overrides, preset):
     mine = learner_config("tosl-ibsr", overrides)
     theirs = ibsr.Agent.preset_config(preset)
     assert {**mine, "name": preset} == theirs
+
+
+def test_a_curve_that_never_pulls_up_fails_the_zero_crossing_claim():
+    runs = paper_like()
+    s1 = dict(runs[cl.SCENE_1])
+    s1["tosl-ibsr"] = cl_arrays(-np.ones((RUNS, EPISODES, 3600)))
+    for lr in ("q-sr", "tosl-qbiassr"):  # the same episode length for the paired claims
+        s1[lr] = cl_arrays(np.ones((RUNS, EPISODES, 3600)))
+    r = by_id(cl.evaluate_claims({**runs, cl.SCENE_1: s1}, seed=1, n_resamples=500))
+    assert r["s1.curve_zero_step.tosl-ibsr"]["value"] == 3600
+    assert r["s1.curve_zero_step.tosl-ibsr"]["verdict"] == "fails"

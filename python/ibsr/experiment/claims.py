@@ -197,7 +197,8 @@ def episode_slope(values: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _cpu_per_step(arrays: RunArrays) -> NDArray[np.float64]:
-    return arrays.cpu_total_s / np.maximum(arrays.steps, 1.0)
+    """CPU microseconds per simulated step (learner and task, the run thread's CPU time)."""
+    return 1e6 * arrays.cpu_total_s / np.maximum(arrays.steps, 1.0)
 
 
 def _take(runs: Runs, scene: str, learner: str) -> RunArrays:
@@ -343,7 +344,9 @@ def _curve_claims(learner: str) -> list[ClaimSpec]:
             f"Scene 1: {name}'s curve pulls up to 0 only after about 500 steps (Fig. 5)",
             SCENE_1,
             f"first step after the minimum where {fig5} is >= 0 (the episode's length if never)",
-            Test(">", 500.0),
+            # Crossing after 500 steps, but within the paper's 3600: a curve that never gets
+            # back to 0 (censored at the episode's length) does not pull up.
+            Test("between", (500.0, 3600.0)),
             "shape",
             _curve(SCENE_1, learner, zero_crossing_step),
         ),
@@ -487,7 +490,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "both.cpu_ibsr_lt_qsr",
         "Both scenes: CPU time per step TOSL-iBSR < Q-SR (Table 1)",
         "both",
-        "Q-SR's minus TOSL-iBSR's CPU seconds per simulated step, the smaller of the scenes",
+        "Q-SR's minus TOSL-iBSR's CPU µs per simulated step, the smaller of the scenes",
         Test(">", 0.0),
         "cost",
         _cpu_margin(Q_SR, IBSR),
@@ -496,7 +499,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "both.cpu_qsr_lt_qbias",
         "Both scenes: CPU time per step Q-SR < TOSL-QBIASSR (Table 1)",
         "both",
-        "TOSL-QBIASSR's minus Q-SR's CPU seconds per simulated step, the smaller of the scenes",
+        "TOSL-QBIASSR's minus Q-SR's CPU µs per simulated step, the smaller of the scenes",
         Test(">", 0.0),
         "cost",
         _cpu_margin(QBIAS, Q_SR),
@@ -505,7 +508,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "both.cpu_scene2_costlier",
         "Scene 2 costs more CPU time per step than scene 1 (Table 1)",
         "both",
-        "scene 2's minus scene 1's CPU seconds per simulated step, mean of the 3 learners",
+        "scene 2's minus scene 1's CPU µs per simulated step, mean of the 3 learners",
         Test(">", 0.0),
         "cost",
         _scene_2_costlier,
