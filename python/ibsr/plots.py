@@ -124,14 +124,20 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def plot_mean_average_reward(
-    bands: Mapping[str, Band], path: str | Path, *, title: str, steps_per_episode: int
+    bands: Mapping[str, Band],
+    path: str | Path,
+    *,
+    title: str,
+    steps_per_episode: int,
+    xlabel: str | None = None,
 ) -> Path:
     """Mean-average reward of every learner over a whole run, episodes side by side.
 
     ``bands[learner]`` holds curves of shape (episodes, steps): the running mean of the
     reward from step 0 of each episode, averaged over runs, with its 95 % band. The episodes
     are drawn one after another along the x axis (dotted lines mark their starts), as in the
-    paper, where the average restarts at every episode.
+    paper, where the average restarts at every episode. ``xlabel`` replaces the x axis's
+    label (e.g. for curves already averaged over the episodes, one episode long).
     """
     fig, ax = _subplots(figsize=(9, 4.2))
     n_episodes = 0
@@ -145,7 +151,7 @@ def plot_mean_average_reward(
         ax.fill_between(idx, lo[idx], hi[idx], color=colour, alpha=0.2, lw=0)
     for e in range(1, n_episodes):
         ax.axvline(e * steps_per_episode, color="0.6", lw=0.8, ls=":")
-    ax.set_xlabel(f"step (episodes of {steps_per_episode} steps, one after another)")
+    ax.set_xlabel(xlabel or f"step (episodes of {steps_per_episode} steps, one after another)")
     ax.set_ylabel("mean-average reward")
     ax.set_title(title)
     ax.grid(alpha=0.3)

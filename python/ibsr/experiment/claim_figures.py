@@ -28,10 +28,6 @@ __all__ = ["FIRST_FIGURE", "claim_figures"]
 FIRST_FIGURE = {SCENE_1: 5, SCENE_2: 10}
 
 
-def _band(mean: object, lo: object, hi: object) -> plots.Band:
-    return plots.Band(mean, lo, hi)  # type: ignore[arg-type]
-
-
 def claim_figures(
     runs: Mapping[str, Mapping[str, RunArrays]],
     directory: Path,
@@ -52,7 +48,7 @@ def claim_figures(
         for lr, arrays in members.items():
             curves = episode_mean_curve(arrays)
             lo, hi = stats.bootstrap_curve_ci(curves, n_resamples=resamples, seed=seed)
-            bands[lr] = _band(curves.mean(axis=0)[None], lo[None], hi[None])
+            bands[lr] = plots.Band(curves.mean(axis=0)[None], lo[None], hi[None])
         files.append(
             plots.plot_mean_average_reward(
                 bands,
@@ -60,13 +56,14 @@ def claim_figures(
                 title=f"Fig. {first}: {scene} ({reconstruction}), mean over the episodes, "
                 f"95% CI over {n} runs",
                 steps_per_episode=next(iter(members.values())).steps_per_episode,
+                xlabel="step within the episode (the curve averaged over the episodes)",
             )
         )
         for k, (lr, arrays) in enumerate(members.items()):
             b = curve_bands(arrays, seed=seed, n_resamples=resamples)
             files.append(
                 plots.plot_episode_curves(
-                    _band(b["mean_average_reward"], b["ci95_lo"], b["ci95_hi"]),
+                    plots.Band(b["mean_average_reward"], b["ci95_lo"], b["ci95_hi"]),
                     directory / f"fig{first + 1 + k:02d}_{scene}_{file_slug(lr)}.png",
                     title=f"Fig. {first + 1 + k}: {scene}, {lr} ({reconstruction})",
                 )
