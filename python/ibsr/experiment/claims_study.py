@@ -32,7 +32,7 @@ from typing import IO, Any
 import ibsr
 from ibsr.experiment.claim_report import write_claims_report
 from ibsr.experiment.claims import SCENE_1, SCENE_2, evaluate_claims, shape_score
-from ibsr.experiment.config import learner_config
+from ibsr.experiment.config import learner_config, task_config
 from ibsr.experiment.reconstructions import (
     CONTROLS,
     DEFAULT_LEVELS,
@@ -63,9 +63,9 @@ __all__ = [
     "run_claims",
 ]
 
-#: Runs per condition by task: the default study (about 170 conditions) then takes about
-#: 15 minutes on 2 cores (measured; see docs/claims.md).
-DEFAULT_CLAIM_RUNS = {"grid": 24, "wheels": 8, "gridworld": 24}
+#: Runs per condition by task: the default study then takes about 15 minutes on 2 cores
+#: (measured; see docs/claims.md). A wheels run costs several grid runs.
+DEFAULT_CLAIM_RUNS = {"grid": 16, "wheels": 8, "gridworld": 16}
 #: What ``--quick`` changes among the options left at their defaults.
 CLAIMS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
 #: The run store experiment name of a claims study's stores.
@@ -205,8 +205,9 @@ class _Runner:
                     _, specs = groups.setdefault(recon.protocol_key, (recon, []))
                     if spec not in specs:
                         specs.append(spec)
-        for i, (key, (recon, specs)) in enumerate(groups.items()):
-            where = self.out / stage / f"{i:02d}-{file_slug(recon.name.replace('+', '_'))}"
+        for key, (recon, specs) in groups.items():
+            # Named after its first reconstruction, which no other group of the stage has.
+            where = self.out / stage / file_slug(recon.name.replace("+", "_"))
             self._run_group(where, key, recon, specs)
 
     def _run_group(
@@ -239,6 +240,7 @@ class _Runner:
             "seed": a.seed,
             "protocol": key,
             "task_params": recon.task_params,
+            "task_config": task_config(recon.task, recon.task_params),
             "learners": [learner_config(s.learner, s.params) for s in specs],
         }
         with open_store(rargs, experiment=EXPERIMENT, config=config, conditions=specs) as store:
