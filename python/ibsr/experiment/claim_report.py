@@ -172,10 +172,21 @@ def claims_markdown(study: ClaimsStudy, doc: Mapping[str, Any]) -> str:
         lines.append(f"\n`{name}` is the same reconstruction as `{other}`.")
     for name, (_, reason) in study.skipped.items():
         lines.append(f"\nNot run: `{name}` ({reason}).")
-    lines += ["", "## Claims x reconstructions", ""]
     by_claim = {
         c.id: {n: r for n in names for r in study.results[n] if r["id"] == c.id} for c in CLAIMS
     }
+    lines += ["", "## Summary", ""]
+    shown = list(dict.fromkeys(("default", study.headline)))
+    rows = []
+    for c in CLAIMS:
+        verdicts = [by_claim[c.id][n]["verdict"] for n in names]
+        tally = " / ".join(str(verdicts.count(v)) for v in VERDICTS)
+        rows.append([f"`{c.id}` {c.text}", *(_cell(by_claim[c.id][n]) for n in shown), tally])
+    lines += _table(
+        ["claim", *shown, f"holds / fails / inconclusive in the {len(names)} reconstructions"],
+        rows,
+    )
+    lines += ["", "## Claims x reconstructions", ""]
     rows = [
         [f"`{c.id}` {c.text}; mean {c.test.describe()}", *(_cell(by_claim[c.id][n]) for n in names)]
         for c in CLAIMS
