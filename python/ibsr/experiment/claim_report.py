@@ -196,7 +196,12 @@ def claims_markdown(study: ClaimsStudy, doc: Mapping[str, Any]) -> str:
     for name, scenes in doc["controls"].items():
         for scene, learners in scenes.items():
             moves = doc["optimal_moves"][scene][name]
-            lines += [f"{name}, {scene} (optimal route: {moves} moves):", ""]
+            selector = study.reconstructions[name].levels["selector"]
+            lines += [
+                f"{name}, {scene} (optimal route: {moves} moves; tosl-ibsr with the "
+                f"selector {selector}, the controls as their presets define them):",
+                "",
+            ]
             rows = [
                 [
                     lr,

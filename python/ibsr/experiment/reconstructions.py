@@ -70,7 +70,7 @@ FACTORS: dict[str, dict[str, Level]] = {
     "goal": {
         "radius": Level("the goal region is the scene's goal radius"),
         "cell": Level(
-            "the goal region is exactly the goal's cell", task_params={"goal_cell": True}
+            "the goal region is exactly the goal's cell", task_params={"goal_region": "cell"}
         ),
     },
     "latch": {
@@ -79,9 +79,9 @@ FACTORS: dict[str, dict[str, Level]] = {
     },
     "nc": {
         "sonars": Level("n_c = the number of sonars closer than d"),
-        "contacts": Level(
+        "collisions": Level(
             "n_c = the collision count: first contact -0.2R, later ones -R",
-            task_params={"reward": {"contacts": "collisions"}},
+            task_params={"reward": {"penalty_count": "collisions"}},
         ),
     },
     "task": {
