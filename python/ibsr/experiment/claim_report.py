@@ -25,11 +25,11 @@ from ibsr import stats
 from ibsr.experiment.claim_figures import claim_figures
 from ibsr.experiment.claims import CLAIMS, SCENE_1, SCENE_2, VERDICTS, shape_score
 from ibsr.experiment.metrics import per_run_metrics
-from ibsr.experiment.reconstructions import FACTORS, Reconstruction
+from ibsr.experiment.reconstructions import FACTORS, Reconstruction, name_slug
 from ibsr.experiment.records import RunArrays
 from ibsr.experiment.settings import PAPER_LEARNERS
 from ibsr.experiment.tables import format_ci
-from ibsr.experiment.writers import file_slug, write_json, write_text
+from ibsr.experiment.writers import write_json, write_text
 
 if TYPE_CHECKING:
     from ibsr.experiment.claims_study import ClaimsStudy
@@ -229,7 +229,7 @@ def write_claims_report(study: ClaimsStudy, *, stream: IO[str] | None = None) ->
         for name in dict.fromkeys((study.headline, "default")):
             study.files += claim_figures(
                 study.runs[name],
-                study.out / "figures" / file_slug(name),
+                study.out / "figures" / name_slug(name),
                 reconstruction=name,
                 seed=study.args.seed,
                 n_resamples=study.args.bootstrap,

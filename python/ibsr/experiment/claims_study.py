@@ -38,6 +38,7 @@ from ibsr.experiment.reconstructions import (
     DEFAULT_LEVELS,
     FACTORS,
     Reconstruction,
+    name_slug,
     one_factor_products,
     unavailable,
 )
@@ -52,7 +53,6 @@ from ibsr.experiment.study import (
     run_study,
 )
 from ibsr.experiment.units import ConditionSpec
-from ibsr.experiment.writers import file_slug
 
 __all__ = [
     "CLAIMS_QUICK",
@@ -207,7 +207,7 @@ class _Runner:
                         specs.append(spec)
         for key, (recon, specs) in groups.items():
             # Named after its first reconstruction, which no other group of the stage has.
-            where = self.out / stage / file_slug(recon.name.replace("+", "_"))
+            where = self.out / stage / name_slug(recon.name)
             self._run_group(where, key, recon, specs)
 
     def _run_group(

@@ -14,6 +14,7 @@ them. docs/claims.md lists the factors; docs/design.md §12 the options behind t
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,6 +34,7 @@ __all__ = [
     "SIGNFIX_SELECTOR",
     "Level",
     "Reconstruction",
+    "name_slug",
     "one_factor_products",
     "unavailable",
 ]
@@ -216,6 +218,15 @@ class Reconstruction:
                 lr: self.learner_params(lr) for lr in PAPER_LEARNERS if self.learner_params(lr)
             },
         }
+
+
+def name_slug(name: str) -> str:
+    """A reconstruction's name as a directory name: anything but ``[A-Za-z0-9_-]`` as ``_``.
+
+    >>> name_slug("default+cell=0.25")
+    'default_cell_0_25'
+    """
+    return re.sub(r"[^A-Za-z0-9_-]", "_", name)
 
 
 def unavailable(recon: Reconstruction, learners: tuple[str, ...] = PAPER_LEARNERS) -> str | None:
