@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import ibsr
+from ibsr.experiment import claim_measures as measures
 from ibsr.experiment import claims as cl
 from ibsr.experiment.claims_study import match_levels
 from ibsr.experiment.config import learner_config
@@ -135,16 +136,16 @@ def test_a_verdict_needs_an_interval():
 def test_minimum_and_zero_crossing_are_found_where_the_curve_was_built_to_have_them():
     cases = [(100, 300), (499, 500), (700, 1150), (5, 6)]
     curves = np.stack([v_curve(m, z) for m, z in cases])
-    assert cl.curve_min_step(curves).tolist() == [m for m, _ in cases]
-    assert cl.zero_crossing_step(curves).tolist() == [z for _, z in cases]
+    assert measures.curve_min_step(curves).tolist() == [m for m, _ in cases]
+    assert measures.zero_crossing_step(curves).tolist() == [z for _, z in cases]
 
 
 def test_a_curve_that_never_gets_back_to_zero_crosses_at_the_episode_end():
     never = v_curve(300, 5000)  # would cross at 5000, beyond the 1200 steps
-    assert cl.zero_crossing_step(never[None]).tolist() == [STEPS]
+    assert measures.zero_crossing_step(never[None]).tolist() == [STEPS]
     # A positive start before the dip does not count as a crossing: it is before the minimum.
     dip = np.concatenate([[1.0, 1.0], v_curve(50, 80, steps=100)])
-    assert cl.zero_crossing_step(dip[None]).tolist() == [2 + 80]
+    assert measures.zero_crossing_step(dip[None]).tolist() == [2 + 80]
 
 
 def test_convergence_is_the_first_step_staying_within_five_percent_of_the_range():
@@ -152,24 +153,24 @@ def test_convergence_is_the_first_step_staying_within_five_percent_of_the_range(
     # Rises to 10 at step 400 and stays: within 5 % of the range (0.5) from step 380 on.
     curve = np.minimum(t / 40.0, 10.0)
     expected = int(np.ceil((10.0 - 0.5) * 40.0))
-    assert cl.convergence_step(curve[None]).tolist() == [expected]
-    assert cl.convergence_step(np.ones((1, 50))).tolist() == [0]
+    assert measures.convergence_step(curve[None]).tolist() == [expected]
+    assert measures.convergence_step(np.ones((1, 50))).tolist() == [0]
 
 
 def test_the_episode_slope_is_the_least_squares_slope():
     rng = np.random.default_rng(3)
     values = rng.normal(size=(5, 6))
     expected = [np.polyfit(np.arange(6), row, 1)[0] for row in values]
-    np.testing.assert_allclose(cl.episode_slope(values), expected, rtol=1e-12)
+    np.testing.assert_allclose(measures.episode_slope(values), expected, rtol=1e-12)
 
 
 def test_late_episodes_are_five_and_six_of_six_and_the_second_half_of_shorter_runs():
-    early, late = cl.late_episodes(6)
+    early, late = measures.late_episodes(6)
     assert list(range(6))[early] == [0, 1, 2, 3] and list(range(6))[late] == [4, 5]
-    early, late = cl.late_episodes(4)
+    early, late = measures.late_episodes(4)
     assert list(range(4))[early] == [0, 1] and list(range(4))[late] == [2, 3]
     with pytest.raises(ValueError, match="at least 2 episodes"):
-        cl.late_episodes(1)
+        measures.late_episodes(1)
 
 
 def test_runs_built_to_match_the_paper_satisfy_every_claim():

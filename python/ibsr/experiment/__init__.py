@@ -45,9 +45,11 @@ optional extras are imported by :mod:`~ibsr.experiment.extras`),
 :mod:`~ibsr.experiment.progress`, :mod:`~ibsr.experiment.environment` (the versions on
 record), and the two experiments :mod:`~ibsr.experiment.comparison` (``reproduce``) and
 :mod:`~ibsr.experiment.parameter_sweep` (``sweep``). The paper's claims as predicates are
-:mod:`~ibsr.experiment.claims`, the readings of its gaps
+:mod:`~ibsr.experiment.claims` (their per-run measures
+:mod:`~ibsr.experiment.claim_measures`), the readings of its gaps
 :mod:`~ibsr.experiment.reconstructions`, and ``ibsr claims`` runs them
-(:mod:`~ibsr.experiment.claims_study`; files :mod:`~ibsr.experiment.claim_report`,
+(:mod:`~ibsr.experiment.claims_study`, its arguments and result
+:mod:`~ibsr.experiment.claims_settings`; files :mod:`~ibsr.experiment.claim_report`,
 :mod:`~ibsr.experiment.claim_figures`). Figures are :mod:`ibsr.plots`.
 
 Beyond one machine: an experiment's units (one seeded run of one condition,
@@ -61,7 +63,8 @@ every file is built from the store, which is what makes ``--resume`` and ``ibsr 
 
 from ibsr.experiment.backends import LocalBackend
 from ibsr.experiment.claims import CLAIMS, ClaimSpec, Test, evaluate_claims
-from ibsr.experiment.claims_study import ClaimsArgs, ClaimsStudy, run_claims
+from ibsr.experiment.claims_settings import ClaimsArgs, ClaimsStudy
+from ibsr.experiment.claims_study import run_claims
 from ibsr.experiment.comparison import ReproduceResult, reproduce, write_reproduce_report
 from ibsr.experiment.condition import ConditionResult, run_condition
 from ibsr.experiment.config import (

@@ -16,7 +16,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ibsr import plots, stats
-from ibsr.experiment.claims import SCENE_1, SCENE_2, episode_mean_curve
+from ibsr.experiment.claim_measures import episode_mean_curve
+from ibsr.experiment.claims import SCENE_1, SCENE_2
 from ibsr.experiment.metrics import CURVE_RESAMPLES, curve_bands, summarize_condition
 from ibsr.experiment.records import RunArrays
 from ibsr.experiment.settings import PAPER_LEARNERS

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping, Sequence
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -24,15 +24,13 @@ import ibsr
 from ibsr import stats
 from ibsr.experiment.claim_figures import claim_figures
 from ibsr.experiment.claims import CLAIMS, SCENE_1, SCENE_2, VERDICTS, shape_score
+from ibsr.experiment.claims_settings import ClaimsStudy
 from ibsr.experiment.metrics import per_run_metrics
 from ibsr.experiment.reconstructions import FACTORS, Reconstruction, name_slug
 from ibsr.experiment.records import RunArrays
 from ibsr.experiment.settings import PAPER_LEARNERS
 from ibsr.experiment.tables import format_ci
 from ibsr.experiment.writers import write_json, write_text
-
-if TYPE_CHECKING:
-    from ibsr.experiment.claims_study import ClaimsStudy
 
 __all__ = ["claims_document", "claims_markdown", "optimal_moves", "write_claims_report"]
 

@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ibsr import stats
-from ibsr.experiment.records import RunArrays
+from ibsr.experiment import claim_measures as m
+from ibsr.experiment.claim_measures import IBSR, Q_SR, QBIAS, SCENE_1, SCENE_2, Runs
 
 __all__ = [
     "CLAIMS",
@@ -35,31 +36,17 @@ __all__ = [
     "ClaimSpec",
     "Runs",
     "Test",
-    "convergence_step",
-    "curve_min_step",
-    "episode_mean_curve",
-    "episode_slope",
-    "episode_values",
     "evaluate_claim",
     "evaluate_claims",
-    "late_episodes",
     "shape_score",
-    "zero_crossing_step",
 ]
 
-#: The paper's scene 1 (the maze) and scene 2 (the scattered obstacles), as ibsr names them.
-SCENE_1 = "maze4x4"
-SCENE_2 = "scatter6x6"
 #: The verdicts, in the order the matrix explains them.
 VERDICTS = ("holds", "fails", "inconclusive")
 #: What a claim is about: the shape of curves and episode trends the paper describes
 #: (``shape``, which picks the reconstruction that best matches the paper), a ranking of
 #: the learners (``ranking``), or the CPU cost (``cost``).
 KINDS = ("shape", "ranking", "cost")
-
-#: The runs of one reconstruction: ``runs[paper scene][learner]``.
-Runs = Mapping[str, Mapping[str, RunArrays]]
-Q_SR, QBIAS, IBSR = "q-sr", "tosl-qbiassr", "tosl-ibsr"
 
 
 @dataclass(frozen=True)
@@ -118,205 +105,6 @@ class ClaimSpec:
     per_run: Callable[[Runs], NDArray[np.float64]]
 
 
-# ---- per-run measures ------------------------------------------------------------------------
-
-
-def episode_mean_curve(arrays: RunArrays) -> NDArray[np.float64]:
-    """The paper's Fig. 5/10 curve per run: the mean-average reward averaged over the run's
-    episodes, shape (runs, steps)."""
-    return arrays.average_reward.mean(axis=1)
-
-
-def episode_values(arrays: RunArrays) -> NDArray[np.float64]:
-    """The paper's Figs. 9/14 values per run: each episode's final average reward (its mean
-    reward per step), shape (runs, episodes)."""
-    return arrays.average_reward[:, :, -1]
-
-
-def curve_min_step(curves: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The step of each curve's minimum (its first one), shape (runs,).
-
-    >>> curve_min_step(np.array([[0.0, -1.0, -2.0, 1.0]])).tolist()
-    [2.0]
-    """
-    return np.argmin(curves, axis=1).astype(np.float64)
-
-
-def zero_crossing_step(curves: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The first step at or after each curve's minimum where it is >= 0; a curve that never
-    gets back to 0 counts as crossing at its length (censored at the end of the episode).
-
-    >>> zero_crossing_step(np.array([[-1.0, -2.0, -0.5, 0.5], [-1.0, -2.0, -1.0, -0.5]]))
-    array([3., 4.])
-    """
-    n = curves.shape[1]
-    steps = np.arange(n)
-    after_min = steps[None, :] >= np.argmin(curves, axis=1)[:, None]
-    up = after_min & (curves >= 0.0)
-    return np.where(up.any(axis=1), np.argmax(up, axis=1), n).astype(np.float64)
-
-
-def convergence_step(curves: NDArray[np.float64], tolerance: float = 0.05) -> NDArray[np.float64]:
-    """The first step from which each curve stays within ``tolerance`` of its range
-    (max - min) of its final value; a flat curve converges at step 0.
-
-    >>> convergence_step(np.array([[0.0, 5.0, 9.0, 10.0, 10.0]]))
-    array([3.])
-    """
-    final = curves[:, -1:]
-    band = tolerance * (curves.max(axis=1, keepdims=True) - curves.min(axis=1, keepdims=True))
-    outside = np.abs(curves - final) > band
-    n = curves.shape[1]
-    # The last step outside the band, + 1 (0 when the curve never leaves it).
-    last_out = n - np.argmax(outside[:, ::-1], axis=1)
-    return np.where(outside.any(axis=1), last_out, 0).astype(np.float64)
-
-
-def late_episodes(n_episodes: int) -> tuple[slice, slice]:
-    """The episodes "up to episode 4" and "after episode 4" of a run of ``n_episodes``
-    (episodes 1-4 and 5-6 of the paper's 6); a run of 4 episodes or fewer is split in half.
-
-    >>> late_episodes(6), late_episodes(2)
-    ((slice(0, 4, None), slice(4, None, None)), (slice(0, 1, None), slice(1, None, None)))
-    """
-    if n_episodes < 2:
-        raise ValueError(f"the episode-trend claims need at least 2 episodes, got {n_episodes}")
-    split = 4 if n_episodes > 4 else n_episodes // 2
-    return slice(0, split), slice(split, None)
-
-
-def episode_slope(values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The least-squares slope of each row over the episode index (value per episode).
-
-    >>> episode_slope(np.array([[1.0, 2.0, 3.0], [3.0, 3.0, 3.0]])).tolist()
-    [1.0, 0.0]
-    """
-    x = np.arange(values.shape[1], dtype=np.float64)
-    x -= x.mean()
-    return ((values - values.mean(axis=1, keepdims=True)) @ x) / float(x @ x)
-
-
-def _cpu_per_step(arrays: RunArrays) -> NDArray[np.float64]:
-    """CPU microseconds per simulated step (learner and task, the run thread's CPU time)."""
-    return 1e6 * arrays.cpu_total_s / np.maximum(arrays.steps, 1.0)
-
-
-def _take(runs: Runs, scene: str, learner: str) -> RunArrays:
-    try:
-        return runs[scene][learner]
-    except KeyError:
-        raise ValueError(f"the claims need the runs of {learner} in {scene}") from None
-
-
-def _paired(*values: NDArray[np.float64]) -> None:
-    sizes = {v.shape[0] for v in values}
-    if len(sizes) != 1:
-        raise ValueError(f"paired measures need the same runs in every condition, got {sizes}")
-
-
-def _curve(scene: str, learner: str, f: Callable[[NDArray[np.float64]], Any]) -> Any:
-    return lambda runs: np.asarray(f(episode_mean_curve(_take(runs, scene, learner))), float)
-
-
-def _difference(scene: str, a: str, b: str, measure: Callable[[RunArrays], Any]) -> Any:
-    def per_run(runs: Runs) -> NDArray[np.float64]:
-        va, vb = measure(_take(runs, scene, a)), measure(_take(runs, scene, b))
-        _paired(va, vb)
-        return np.asarray(va - vb, float)
-
-    return per_run
-
-
-def _final(arrays: RunArrays) -> NDArray[np.float64]:
-    return episode_mean_curve(arrays)[:, -1]
-
-
-def _qsr_late_failures(runs: Runs) -> NDArray[np.float64]:
-    a = _take(runs, SCENE_1, Q_SR)
-    _, late = late_episodes(a.n_episodes)
-    return 1.0 - a.reached_goal[:, late].mean(axis=1)
-
-
-def _lead(e: int) -> Callable[[Runs], NDArray[np.float64]]:
-    """TOSL-QBIASSR's lead over Q-SR in episode value, episode ``e`` (-1: the last)."""
-    return _difference(SCENE_1, QBIAS, Q_SR, lambda a: episode_values(a)[:, e])
-
-
-def _lead_change(runs: Runs) -> NDArray[np.float64]:
-    return _lead(-1)(runs) - _lead(0)(runs)
-
-
-def _slope(scene: str, learner: str) -> Callable[[Runs], NDArray[np.float64]]:
-    return lambda runs: episode_slope(episode_values(_take(runs, scene, learner)))
-
-
-def _qsr_success(runs: Runs) -> NDArray[np.float64]:
-    return _take(runs, SCENE_2, Q_SR).reached_goal.mean(axis=1, dtype=np.float64)
-
-
-def _qsr_best_episode(runs: Runs) -> NDArray[np.float64]:
-    return episode_values(_take(runs, SCENE_2, Q_SR)).max(axis=1)
-
-
-def _qbias_success(runs: Runs) -> NDArray[np.float64]:
-    return _take(runs, SCENE_2, QBIAS).reached_goal.mean(axis=1, dtype=np.float64)
-
-
-def _qbias_later_success(runs: Runs) -> NDArray[np.float64]:
-    a = _take(runs, SCENE_2, QBIAS)
-    early, late = late_episodes(a.n_episodes)
-    goal = a.reached_goal.astype(np.float64)
-    return goal[:, late].mean(axis=1) - goal[:, early].mean(axis=1)
-
-
-def _ibsr_first_episode_margin(runs: Runs) -> NDArray[np.float64]:
-    first = {lr: episode_values(_take(runs, SCENE_2, lr))[:, 0] for lr in (Q_SR, QBIAS, IBSR)}
-    _paired(*first.values())
-    return first[IBSR] - np.maximum(first[Q_SR], first[QBIAS])
-
-
-def _worst_scene_margin(margin: Callable[[Runs, str], NDArray[np.float64]]) -> Any:
-    """The smaller of a per-run margin in the two scenes: > 0 only where both are."""
-
-    def per_run(runs: Runs) -> NDArray[np.float64]:
-        m1, m2 = margin(runs, SCENE_1), margin(runs, SCENE_2)
-        _paired(m1, m2)
-        return np.minimum(m1, m2)
-
-    return per_run
-
-
-def _best_reward_margin(runs: Runs, scene: str) -> NDArray[np.float64]:
-    v = {lr: _final(_take(runs, scene, lr)) for lr in (Q_SR, QBIAS, IBSR)}
-    _paired(*v.values())
-    return v[IBSR] - np.maximum(v[Q_SR], v[QBIAS])
-
-
-def _fastest_margin(runs: Runs, scene: str) -> NDArray[np.float64]:
-    v = {
-        lr: convergence_step(episode_mean_curve(_take(runs, scene, lr)))
-        for lr in (Q_SR, QBIAS, IBSR)
-    }
-    _paired(*v.values())
-    return np.minimum(v[Q_SR], v[QBIAS]) - v[IBSR]
-
-
-def _cpu_margin(slower: str, faster: str) -> Any:
-    def margin(runs: Runs, scene: str) -> NDArray[np.float64]:
-        return _difference(scene, slower, faster, _cpu_per_step)(runs)
-
-    return _worst_scene_margin(margin)
-
-
-def _scene_2_costlier(runs: Runs) -> NDArray[np.float64]:
-    diffs = []
-    for lr in (Q_SR, QBIAS, IBSR):
-        d1, d2 = _cpu_per_step(_take(runs, SCENE_1, lr)), _cpu_per_step(_take(runs, SCENE_2, lr))
-        _paired(d1, d2)
-        diffs.append(d2 - d1)
-    return np.mean(diffs, axis=0)
-
-
 def _curve_claims(learner: str) -> list[ClaimSpec]:
     name = {Q_SR: "Q-SR", QBIAS: "TOSL-QBIASSR", IBSR: "TOSL-iBSR"}[learner]
     fig5 = f"{name}'s mean-average reward averaged over the episodes (Fig. 5)"
@@ -328,7 +116,7 @@ def _curve_claims(learner: str) -> list[ClaimSpec]:
             f"minimum of {fig5}",
             Test("<", 0.0),
             "shape",
-            _curve(SCENE_1, learner, lambda c: c.min(axis=1)),
+            m.curve(SCENE_1, learner, lambda c: c.min(axis=1)),
         ),
         ClaimSpec(
             f"s1.curve_min_step.{learner}",
@@ -337,7 +125,7 @@ def _curve_claims(learner: str) -> list[ClaimSpec]:
             f"step of the minimum of {fig5}",
             Test("between", (250.0, 1000.0)),
             "shape",
-            _curve(SCENE_1, learner, curve_min_step),
+            m.curve(SCENE_1, learner, m.curve_min_step),
         ),
         ClaimSpec(
             f"s1.curve_zero_step.{learner}",
@@ -348,7 +136,7 @@ def _curve_claims(learner: str) -> list[ClaimSpec]:
             # back to 0 (censored at the episode's length) does not pull up.
             Test("between", (500.0, 3600.0)),
             "shape",
-            _curve(SCENE_1, learner, zero_crossing_step),
+            m.curve(SCENE_1, learner, m.zero_crossing_step),
         ),
     ]
 
@@ -365,7 +153,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-iBSR's minus TOSL-QBIASSR's Fig. 5 curve at its last step, paired by run",
         Test(">", 0.0),
         "ranking",
-        _difference(SCENE_1, IBSR, QBIAS, _final),
+        m.difference(SCENE_1, IBSR, QBIAS, m.final),
     ),
     ClaimSpec(
         "s1.final_qbias_gt_qsr",
@@ -374,7 +162,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's minus Q-SR's Fig. 5 curve at its last step, paired by run",
         Test(">", 0.0),
         "ranking",
-        _difference(SCENE_1, QBIAS, Q_SR, _final),
+        m.difference(SCENE_1, QBIAS, Q_SR, m.final),
     ),
     ClaimSpec(
         "s1.qsr_fails_late",
@@ -383,7 +171,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "Q-SR's fraction of episodes 5-6 without reaching the goal",
         Test(">", 0.0),
         "shape",
-        _qsr_late_failures,
+        m.qsr_late_failures,
     ),
     ClaimSpec(
         "s1.qbias_early_lead",
@@ -392,7 +180,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's minus Q-SR's episode-1 final average reward, paired by run",
         Test(">", 0.0),
         "shape",
-        _lead(0),
+        m.lead(0),
     ),
     ClaimSpec(
         "s1.qbias_lead_lost",
@@ -401,7 +189,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's lead over Q-SR in the last episode minus its lead in episode 1",
         Test("<", 0.0),
         "shape",
-        _lead_change,
+        m.lead_change,
     ),
     ClaimSpec(
         "s1.ibsr_improves",
@@ -410,7 +198,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "least-squares slope of TOSL-iBSR's final average reward over the episodes",
         Test(">", 0.0),
         "ranking",
-        _slope(SCENE_1, IBSR),
+        m.slope(SCENE_1, IBSR),
     ),
     ClaimSpec(
         "s2.qsr_never_reaches_goal",
@@ -419,7 +207,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "Q-SR's fraction of episodes that reached the goal",
         Test("<", 1e-9),
         "shape",
-        _qsr_success,
+        m.qsr_success,
     ),
     ClaimSpec(
         "s2.qsr_negative_every_episode",
@@ -428,7 +216,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "Q-SR's best episode's final average reward",
         Test("<", 0.0),
         "shape",
-        _qsr_best_episode,
+        m.qsr_best_episode,
     ),
     ClaimSpec(
         "s2.qbias_steady_some",
@@ -437,7 +225,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's fraction of episodes that reached the goal (and so latched)",
         Test("between", (0.0, 1.0)),
         "shape",
-        _qbias_success,
+        m.qbias_success,
     ),
     ClaimSpec(
         "s2.qbias_steady_late",
@@ -446,7 +234,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's success rate in episodes 5-6 minus in episodes 1-4",
         Test(">", 0.0),
         "shape",
-        _qbias_later_success,
+        m.qbias_later_success,
     ),
     ClaimSpec(
         "s2.ibsr_starts_highest",
@@ -455,7 +243,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-iBSR's minus the better baseline's episode-1 final average reward, paired",
         Test(">", 0.0),
         "ranking",
-        _ibsr_first_episode_margin,
+        m.ibsr_first_episode_margin,
     ),
     ClaimSpec(
         "s2.ibsr_improves",
@@ -464,7 +252,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "least-squares slope of TOSL-iBSR's final average reward over the episodes",
         Test(">", 0.0),
         "ranking",
-        _slope(SCENE_2, IBSR),
+        m.slope(SCENE_2, IBSR),
     ),
     ClaimSpec(
         "both.ibsr_best_reward",
@@ -474,7 +262,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "two scenes, paired",
         Test(">", 0.0),
         "ranking",
-        _worst_scene_margin(_best_reward_margin),
+        m.worst_scene_margin(m.best_reward_margin),
     ),
     ClaimSpec(
         "both.ibsr_fastest",
@@ -484,7 +272,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "(within 5 % of its range of its final value), the smaller of the two scenes",
         Test(">", 0.0),
         "ranking",
-        _worst_scene_margin(_fastest_margin),
+        m.worst_scene_margin(m.fastest_margin),
     ),
     ClaimSpec(
         "both.cpu_ibsr_lt_qsr",
@@ -493,7 +281,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "Q-SR's minus TOSL-iBSR's CPU µs per simulated step, the smaller of the scenes",
         Test(">", 0.0),
         "cost",
-        _cpu_margin(Q_SR, IBSR),
+        m.cpu_margin(Q_SR, IBSR),
     ),
     ClaimSpec(
         "both.cpu_qsr_lt_qbias",
@@ -502,7 +290,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "TOSL-QBIASSR's minus Q-SR's CPU µs per simulated step, the smaller of the scenes",
         Test(">", 0.0),
         "cost",
-        _cpu_margin(QBIAS, Q_SR),
+        m.cpu_margin(QBIAS, Q_SR),
     ),
     ClaimSpec(
         "both.cpu_scene2_costlier",
@@ -511,7 +299,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         "scene 2's minus scene 1's CPU µs per simulated step, mean of the 3 learners",
         Test(">", 0.0),
         "cost",
-        _scene_2_costlier,
+        m.scene_2_costlier,
     ),
 )
 

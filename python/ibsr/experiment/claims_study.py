@@ -23,15 +23,21 @@ same command on the same ``--out`` again resumes the stores and runs nothing alr
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 import ibsr
 from ibsr.experiment.claim_report import write_claims_report
 from ibsr.experiment.claims import SCENE_1, SCENE_2, evaluate_claims, shape_score
+from ibsr.experiment.claims_settings import (
+    DEFAULT_CLAIM_RUNS,
+    EXPERIMENT,
+    ClaimsArgs,
+    ClaimsStudy,
+    resolve_claims_args,
+    validate_claims_args,
+)
 from ibsr.experiment.config import learner_config, task_config
 from ibsr.experiment.reconstructions import (
     CONTROLS,
@@ -43,7 +49,7 @@ from ibsr.experiment.reconstructions import (
     unavailable,
 )
 from ibsr.experiment.records import RunArrays
-from ibsr.experiment.settings import BACKENDS, PAPER_LEARNERS, SEED_LIMIT, ReproduceArgs
+from ibsr.experiment.settings import PAPER_LEARNERS, ReproduceArgs
 from ibsr.experiment.store import STORE_FILE
 from ibsr.experiment.study import (
     backend_for,
@@ -55,89 +61,9 @@ from ibsr.experiment.study import (
 from ibsr.experiment.units import ConditionSpec
 
 __all__ = [
-    "CLAIMS_QUICK",
-    "DEFAULT_CLAIM_RUNS",
-    "ClaimsArgs",
-    "ClaimsStudy",
     "match_levels",
     "run_claims",
 ]
-
-#: Runs per condition by task: the default study then takes about 15 minutes on 2 cores
-#: (measured; see docs/claims.md). A wheels run costs several grid runs.
-DEFAULT_CLAIM_RUNS = {"grid": 16, "wheels": 8, "gridworld": 16}
-#: What ``--quick`` changes among the options left at their defaults.
-CLAIMS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
-#: The run store experiment name of a claims study's stores.
-EXPERIMENT = "claims"
-
-
-def _help(text: str, **more: object) -> dict[str, object]:
-    return {"help": text, **more}
-
-
-@dataclass(frozen=True)
-class ClaimsArgs:
-    """Test the paper's claims: run every reconstruction of its gaps (one factor at a time
-    around the default and around the best match to the paper's shapes) and the controls,
-    and write claims.json, claims.md and the figures in the paper's layout."""
-
-    seed: int = field(default=1, metadata=_help("base seed; run i uses a seed derived from it"))
-    runs: int | None = field(
-        default=None,
-        metadata=_help(
-            "seeded runs per condition (default: "
-            + ", ".join(f"{n} for {t}" for t, n in DEFAULT_CLAIM_RUNS.items())
-            + f"; --quick: {CLAIMS_QUICK['runs']})"
-        ),
-    )
-    episodes: int = field(default=6, metadata=_help("episodes per run (Q carries over)"))
-    steps: int = field(default=3600, metadata=_help("steps per episode"))
-    quick: bool = field(
-        default=False,
-        metadata=_help(
-            f"a run of under a minute: {CLAIMS_QUICK['runs']} runs of "
-            f"{CLAIMS_QUICK['episodes']} episodes x {CLAIMS_QUICK['steps']} steps"
-        ),
-    )
-    out: str | None = field(
-        default=None,
-        metadata=_help("output directory (default runs/claims__<seed>); resumed if it exists"),
-    )
-    threads: int | None = field(default=None, metadata=_help("worker threads (default: all)"))
-    bootstrap: int = field(default=4000, metadata=_help("bootstrap resamples per interval"))
-    no_figures: bool = field(default=False, metadata=_help("write no PNG figures"))
-    backend: str = field(
-        default="local", metadata=_help("local threads or a Ray cluster", choices=BACKENDS)
-    )
-    ray_address: str | None = field(
-        default=None, metadata=_help("the Ray cluster to run on", metavar="ADDR")
-    )
-    chunk_runs: int = field(default=4, metadata=_help("runs per task of the backend"))
-
-
-def _resolve(args: ClaimsArgs) -> ClaimsArgs:
-    if args.quick:
-        defaults = {f.name: f.default for f in dataclasses.fields(ClaimsArgs)}
-        changes: dict[str, Any] = {
-            k: v for k, v in CLAIMS_QUICK.items() if getattr(args, k) == defaults[k]
-        }
-        args = dataclasses.replace(args, **changes)
-    return args
-
-
-def _validate(args: ClaimsArgs) -> None:
-    if not 0 <= args.seed < SEED_LIMIT:
-        raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    for name in ("episodes", "steps", "bootstrap", "chunk_runs"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
-    if args.episodes < 2:
-        raise ValueError("--episodes must be at least 2: the claims compare episodes")
-    if args.runs is not None and args.runs < 1:
-        raise ValueError(f"--runs must be at least 1, got {args.runs}")
-    if args.threads is not None and args.threads < 1:
-        raise ValueError(f"--threads must be at least 1, got {args.threads}")
 
 
 def match_levels(
@@ -155,26 +81,6 @@ def match_levels(
                     best, best_score = r.levels[f], scores[r.name]
         levels[f] = best
     return levels
-
-
-@dataclass
-class ClaimsStudy:
-    """What ``ibsr claims`` ran and found: the reconstructions (by name, in order, with the
-    stage and the name of an identical earlier one), their runs, their claims, the skipped
-    ones with the reason, the controls that exist, and the headline's name."""
-
-    out: Path
-    args: ClaimsArgs
-    reconstructions: dict[str, Reconstruction] = field(default_factory=dict)
-    stages: dict[str, str] = field(default_factory=dict)
-    same_as: dict[str, str] = field(default_factory=dict)
-    skipped: dict[str, tuple[Reconstruction, str]] = field(default_factory=dict)
-    runs: dict[str, dict[str, dict[str, RunArrays]]] = field(default_factory=dict)
-    results: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    controls: tuple[str, ...] = ()
-    with_controls: tuple[str, ...] = ()
-    headline: str = "default"
-    files: list[Path] = field(default_factory=list)
 
 
 class _Runner:
@@ -314,8 +220,8 @@ def run_claims(
     """Run the claims study of ``args`` (see the module) and write its files into
     ``args.out`` (default ``runs/claims__<seed>``): ``claims.json``, ``claims.md`` and, unless
     ``no_figures``, the figures of the headline and default reconstructions."""
-    args = _resolve(args)
-    _validate(args)
+    args = resolve_claims_args(args)
+    validate_claims_args(args)
     out = Path(args.out) if args.out else Path("runs") / f"claims__{args.seed}"
     out.mkdir(parents=True, exist_ok=True)
     study = ClaimsStudy(out=out, args=args, controls=_existing_controls())
