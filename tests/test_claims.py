@@ -14,10 +14,12 @@ from ibsr.experiment.claims_study import match_levels
 from ibsr.experiment.config import learner_config
 from ibsr.experiment.reconstructions import (
     DEFAULT_LEVELS,
+    FACTORS,
     PAPER_SELECTOR,
     SIGNFIX_SELECTOR,
     Reconstruction,
     one_factor_products,
+    unavailable,
 )
 from ibsr.experiment.records import RunArrays
 
@@ -300,3 +302,10 @@ def test_a_curve_that_never_pulls_up_fails_the_zero_crossing_claim():
     r = by_id(cl.evaluate_claims({**runs, cl.SCENE_1: s1}, seed=1, n_resamples=500))
     assert r["s1.curve_zero_step.tosl-ibsr"]["value"] == 3600
     assert r["s1.curve_zero_step.tosl-ibsr"]["verdict"] == "fails"
+
+
+def test_every_level_of_every_factor_runs_on_this_build():
+    for factor, levels in FACTORS.items():
+        for level in levels:
+            recon = Reconstruction("r", {**DEFAULT_LEVELS, factor: level})
+            assert unavailable(recon) is None, (factor, level, unavailable(recon))

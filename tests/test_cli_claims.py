@@ -95,3 +95,22 @@ def test_bad_options_fail_before_anything_runs(tmp_path):
     bad = ibsr("claims", "--episodes", "1", "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and "--episodes must be at least 2" in bad.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_the_optimal_routes_are_present(quick):
+    out, _ = quick
+    doc = json.loads((out / "claims.json").read_text())
+    for scene, by_recon in doc["optimal_moves"].items():
+        for name, moves in by_recon.items():
+            # The wheels task has no cell moves, hence no optimal route.
+            if doc["reconstructions"][name]["task"] == "grid":
+                assert isinstance(moves, int) and moves > 0, (scene, name)
+            else:
+                assert moves is None, (scene, name)
+    # Every grid reconstruction's controls show the first goal as a ratio to the optimum.
+    for name, scenes in doc["controls"].items():
+        if doc["reconstructions"][name]["task"] == "grid":
+            for learners in scenes.values():
+                for m in learners.values():
+                    ratio = m["first_goal_moves_over_optimal"]
+                    assert ratio["n"] == 0 or ratio["mean"] >= 1.0
