@@ -10,7 +10,7 @@ import pytest
 import ibsr
 from ibsr.experiment import claim_measures as measures
 from ibsr.experiment import claims as cl
-from ibsr.experiment.claims_study import match_levels
+from ibsr.experiment.claims_study import match_levels, runnable_match
 from ibsr.experiment.config import learner_config
 from ibsr.experiment.reconstructions import (
     DEFAULT_LEVELS,
@@ -309,3 +309,16 @@ def test_every_level_of_every_factor_runs_on_this_build():
         for level in levels:
             recon = Reconstruction("r", {**DEFAULT_LEVELS, factor: level})
             assert unavailable(recon) is None, (factor, level, unavailable(recon))
+
+
+def test_a_match_this_build_cannot_run_drops_its_weakest_change_first():
+    centre = Reconstruction("default", DEFAULT_LEVELS)
+    products = one_factor_products(centre)
+    scores = {r.name: 0 for r in products}
+    # The goal cell is a grid-task option: with the wheels task the match could not run.
+    scores["default+goal=cell"] = 2
+    scores["default+task=wheels"] = 5
+    scores["default+latch=first"] = 1
+    levels = runnable_match(centre, scores, products)
+    assert levels == {**DEFAULT_LEVELS, "task": "wheels", "latch": "first"}
+    assert unavailable(Reconstruction("m", levels)) is None

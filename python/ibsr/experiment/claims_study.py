@@ -63,6 +63,7 @@ from ibsr.experiment.units import ConditionSpec
 __all__ = [
     "match_levels",
     "run_claims",
+    "runnable_match",
 ]
 
 
@@ -80,6 +81,28 @@ def match_levels(
                 if scores[r.name] > best_score:
                     best, best_score = r.levels[f], scores[r.name]
         levels[f] = best
+    return levels
+
+
+def runnable_match(
+    centre: Reconstruction, scores: Mapping[str, int], products: Sequence[Reconstruction]
+) -> dict[str, str]:
+    """:func:`match_levels`, less the changes that make it a reconstruction this build
+    cannot run (each change runs alone, not every combination does: the grid task's goal
+    region on the wheels task): the weakest change (by its one-factor product's score) whose
+    undoing makes the match runnable is undone; if none alone does, the weakest is undone
+    and the search goes on."""
+    levels = match_levels(centre, scores, products)
+    changed = [f for f in FACTORS if levels[f] != centre.levels[f]]
+    changed.sort(key=lambda f: scores[f"{centre.name}+{f}={levels[f]}"])
+
+    def runs(lv: Mapping[str, str]) -> bool:
+        return unavailable(Reconstruction("match", lv)) is None
+
+    while changed and not runs(levels):
+        undo = next((f for f in changed if runs({**levels, f: centre.levels[f]})), changed[0])
+        changed.remove(undo)
+        levels[undo] = centre.levels[undo]
     return levels
 
 
@@ -231,8 +254,9 @@ def run_claims(
     first = one_factor_products(default)
     _stage(study, runner, "around-default", first, default)
     scores = {name: shape_score(res) for name, res in study.results.items()}
-    match = Reconstruction("paper-match", match_levels(default, scores, first))
+    match = Reconstruction("paper-match", runnable_match(default, scores, first))
     _stage(study, runner, "around-match", one_factor_products(match), match)
-    study.headline = study.same_as.get(match.name, match.name)
+    headline = study.same_as.get(match.name, match.name)
+    study.headline = headline if headline in study.results else "default"
     write_claims_report(study, stream=stream)
     return study
