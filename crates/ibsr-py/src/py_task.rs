@@ -251,15 +251,15 @@ impl PyTask {
     /// The pose ``(x, y, theta)`` the learner sees: the ``pose_source``'s estimate (the
     /// true pose for ``truth``), or None for the grid world.
     #[getter]
-    fn estimated_pose(&self) -> Option<(f64, f64, f64)> {
-        self.inner.estimated_pose().map(|p| (p.x, p.y, p.theta))
+    fn estimated_pose(&self) -> PyResult<Option<(f64, f64, f64)>> {
+        Ok(self.lock()?.estimated_pose().map(|p| (p.x, p.y, p.theta)))
     }
 
     /// The localisation error (metres, estimated to true position) of every step since the
     /// last reset, float64 (steps,); empty for the ``truth`` pose source and the grid world.
     #[getter]
-    fn localisation_errors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_numpy(py, self.inner.localisation_errors())
+    fn localisation_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(vector_to_numpy(py, self.lock()?.localisation_errors()))
     }
 
     /// The 16 sonar readings (metres, capped at the 1 m range), or None for the grid world.
@@ -326,7 +326,7 @@ impl PyTask {
     /// (``ibsr.InvalidParameterError``). A run's first goal step (0-based) took
     /// ``first_goal_step + 1`` moves.
     fn optimal_moves(&self) -> PyResult<Option<usize>> {
-        self.inner.optimal_moves().py()
+        self.lock()?.optimal_moves().py()
     }
 
     /// The task's complete configuration as a dict (``{}`` for the grid world).

@@ -266,7 +266,6 @@ impl GridTask {
         self.cells.cell_of(self.estimated_pose().position())
     }
 
-
     /// The cell that holds the scene's goal point.
     pub fn goal_cell(&self) -> (usize, usize) {
         self.cells.cell_of(self.scene().goal_position())

@@ -364,7 +364,11 @@ fn contact_is_measured_against_each_walls_own_geometry() {
 
 #[test]
 fn noise_is_active_exactly_when_a_parameter_is_positive() {
-    let noise = |range_std, dropout| SonarNoise { range_std, dropout };
+    let noise = |range_std, dropout| SonarNoise {
+        range_std,
+        dropout,
+        ..SonarNoise::default()
+    };
     assert!(!noise(0.0, 0.0).is_active());
     assert!(noise(0.1, 0.0).is_active());
     assert!(noise(0.0, 0.1).is_active());
@@ -387,7 +391,11 @@ fn noise_draws_exactly_the_numbers_of_its_definition() {
     };
     let clean: [f64; 16] = std::array::from_fn(|i| 0.05 * i as f64);
     for (range_std, dropout) in [(0.05, 0.0), (0.0, 0.5), (0.05, 0.3)] {
-        let noise = SonarNoise { range_std, dropout };
+        let noise = SonarNoise {
+            range_std,
+            dropout,
+            ..SonarNoise::default()
+        };
         for seed in 0..20 {
             let (mut got, mut want) = (clean, clean);
             let mut rng = ibsr_core::Rng::new(seed);
@@ -405,6 +413,7 @@ fn noise_draws_exactly_the_numbers_of_its_definition() {
     SonarNoise {
         range_std: 0.0,
         dropout: u,
+        ..SonarNoise::default()
     }
     .apply(&mut one, 1.0, &mut rng);
     assert_eq!(one, [0.25]);
