@@ -14,6 +14,7 @@ import time
 
 import pytest
 from cli_helpers import ibsr
+from store_helpers import table_without_timing
 
 # 2 learners x 4 runs of the wheels task, one run per chunk on one thread: about 1 s a run.
 ARGS = (
@@ -89,14 +90,7 @@ def _resume_matches(out, reference):
     assert (out / "summary.json").is_file() and not (out / "INCOMPLETE").exists()
     for name in ("curves.csv", "episodes.csv"):
         assert (out / name).read_bytes() == (reference / name).read_bytes(), name
-    assert _results_of_table(out) == _results_of_table(reference)
-
-
-def _results_of_table(out):
-    """The cells of ``table.md`` that are results (the CPU-time columns measure the run)."""
-    rows = [line.split("|") for line in (out / "table.md").read_text().splitlines()]
-    keep = [i for i, title in enumerate(rows[0]) if "CPU" not in title]
-    return [[row[i] for i in keep] for row in rows]
+    assert table_without_timing(out / "table.md") == table_without_timing(reference / "table.md")
 
 
 def test_sigint_before_the_first_run_finishes(tmp_path, reference):

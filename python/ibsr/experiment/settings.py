@@ -278,7 +278,9 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
     if isinstance(args.latch_steps, bool) or not isinstance(args.latch_steps, int):
         raise ibsr.InvalidTypeError(f"--latch-steps must be an integer, got {args.latch_steps!r}")
     if args.latch_steps < 0:
-        raise ibsr.InvalidParameterError(f"--latch-steps must be at least 0, got {args.latch_steps}")
+        raise ibsr.InvalidParameterError(
+            f"--latch-steps must be at least 0, got {args.latch_steps}"
+        )
     if not args.scenes:
         raise ibsr.InvalidParameterError("--scenes needs at least one scene")
     if args.backend not in BACKENDS:
