@@ -254,14 +254,26 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
         raise ibsr.InvalidTypeError(f"--seed must be an integer, got {args.seed!r}")
     if not 0 <= args.seed < SEED_LIMIT:
         raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    for name in ("runs", "episodes", "steps", "bootstrap", "chunk_runs", "threads"):
+    # Each integer option and its least value (0 for latch_steps: the first arrival).
+    minima = {
+        "runs": 1,
+        "episodes": 1,
+        "steps": 1,
+        "bootstrap": 1,
+        "chunk_runs": 1,
+        "threads": 1,
+        "latch_steps": 0,
+    }
+    for name, minimum in minima.items():
         value = getattr(args, name)
         if value is None and name == "threads":
             continue  # every core
         if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
             raise ibsr.InvalidTypeError(f"--{_option(name)} must be an integer, got {value!r}")
-        if value is None or value < 1:
-            raise ibsr.InvalidParameterError(f"--{_option(name)} must be at least 1, got {value}")
+        if value is None or value < minimum:
+            raise ibsr.InvalidParameterError(
+                f"--{_option(name)} must be at least {minimum}, got {value}"
+            )
     # Checked before anything is allocated or created (docs/design.md §9): each limit is far
     # above any experiment that finishes in a day, and far below what would exhaust memory.
     for name, limit in LIMITS.items():
@@ -274,12 +286,6 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
         raise ibsr.InvalidParameterError(
             f"invalid parameters `--episodes` x `--steps` = {args.episodes} x {args.steps}: "
             f"a run's records must hold at most {MAX_STEPS_PER_RUN} steps"
-        )
-    if isinstance(args.latch_steps, bool) or not isinstance(args.latch_steps, int):
-        raise ibsr.InvalidTypeError(f"--latch-steps must be an integer, got {args.latch_steps!r}")
-    if args.latch_steps < 0:
-        raise ibsr.InvalidParameterError(
-            f"--latch-steps must be at least 0, got {args.latch_steps}"
         )
     if not args.scenes:
         raise ibsr.InvalidParameterError("--scenes needs at least one scene")
