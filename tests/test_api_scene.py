@@ -123,6 +123,10 @@ def test_render_frame_and_png(tmp_path):
         ({"pixels_per_metre": 0.0}, ibsr.InvalidParameterError, "pixels_per_metre"),
         ({"pixels_per_metre": float("nan")}, ibsr.InvalidParameterError, "pixels_per_metre"),
         ({"margin": -1}, ibsr.InvalidParameterError, "margin"),
+        ({"margin": 1001}, ibsr.InvalidParameterError, r"`margin` = 1001.*at most 1000"),
+        ({"pixels_per_metre": 2000.5}, ibsr.InvalidParameterError, r"\(0, 2000\]"),
+        # 4 m at 2000 px/m is 8024² px, beyond 2^24 px: the largest scale that fits is named.
+        ({"pixels_per_metre": 2000.0}, ibsr.InvalidParameterError, r"at most 1017\.75"),
         ({"trajectory": np.zeros((4, 3))}, ibsr.ShapeMismatchError, "trajectory"),
         ({"robot": (1.0,)}, ibsr.ShapeMismatchError, "robot"),
         ({"robot": (1.0, 1.0), "sonar": np.ones(15)}, ibsr.ShapeMismatchError, "sonar"),
@@ -132,6 +136,25 @@ def test_render_frame_and_png(tmp_path):
 def test_render_rejects_bad_arguments(kwargs, error, match):
     with pytest.raises(error, match=match):
         ibsr.Scene.builtin("maze4x4").render(**kwargs)
+
+
+def test_render_draws_exactly_the_scale_asked_and_fits_only_by_default():
+    scene = ibsr.Scene.builtin("maze4x4")
+    # A scale given is drawn exactly (4 m x 1000 px/m + 2 x 12 px), as is the limit margin.
+    assert scene.render(pixels_per_metre=1000.0).shape == (4024, 4024, 3)
+    assert scene.render(pixels_per_metre=10.0, margin=1000).shape == (2040, 2040, 3)
+    # The default on a scene too large for 100 px/m: the largest scale that fits 2^24 px.
+    text = ibsr.Scene.builtin("maze4x4").to_toml()
+    big = ibsr.Scene.from_toml(
+        text.replace("width = 4.0", "width = 200.0").replace("height = 4.0", "height = 200.0")
+    )
+    assert big.width == big.height == 200.0
+    frame = big.render(show_cells=False)
+    side = frame.shape[0]
+    assert frame.shape == (side, side, 3) and side * side <= 2**24
+    assert (side + 1) ** 2 > 2**24 - 4 * side  # within a pixel row of the limit: fitted
+    with pytest.raises(ibsr.InvalidParameterError, match=r"`pixels_per_metre` = 100.*at most"):
+        big.render(pixels_per_metre=100.0, show_cells=False)
 
 
 def write_ros_map(directory, rows, resolution=0.1):

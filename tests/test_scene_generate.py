@@ -53,7 +53,8 @@ def test_bad_arguments_are_typed_errors_naming_them(args, kwargs, name):
 def test_an_impassable_density_is_a_scene_error():
     with pytest.raises(ibsr.SceneError, match="no passable scatter"):
         ibsr.Scene.generate("scatter", 10.0, 10.0, 1.0, seed=0, reserve_route=False)
-    with pytest.raises(OverflowError):
+    # A negative seed is out of range (it was a bare OverflowError).
+    with pytest.raises(ibsr.InvalidParameterError, match=r"`seed` = -1"):
         ibsr.Scene.generate("scatter", 6.0, 6.0, 0.1, seed=-1)
     assert ibsr.Scene.generated_kinds() == ["scatter", "maze", "office"]
 

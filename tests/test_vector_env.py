@@ -149,12 +149,12 @@ def test_step_before_reset_raises():
         (np.zeros(3, dtype=np.int64), ibsr.ShapeMismatchError, r"expected \(4,\), got \(3,\)"),
         (np.zeros((4, 1), dtype=np.int64), ibsr.ShapeMismatchError, r"got \(4, 1\)"),
         (5, ibsr.ShapeMismatchError, r"got \(\)"),
-        (np.zeros(4, dtype=np.float64), ibsr.ActionOutOfRangeError, "float64"),
-        (np.zeros(4, dtype=bool), ibsr.ActionOutOfRangeError, "bool"),
+        (np.zeros(4, dtype=np.float64), ibsr.InvalidTypeError, "float64"),
+        (np.zeros(4, dtype=bool), ibsr.InvalidTypeError, "bool"),
         (np.array([0, 1, -1, 0]), ibsr.ActionOutOfRangeError, r"actions\[2\] = -1"),
         (np.array([0, 9, 0, 0]), ibsr.ActionOutOfRangeError, r"actions\[1\] = 9 .* 9 actions"),
         (np.array([0, 0, 0, 2**64 - 1], dtype=np.uint64), ibsr.ActionOutOfRangeError, "0..9"),
-        (["a", "b", "c", "d"], ibsr.ActionOutOfRangeError, "dtype"),
+        (["a", "b", "c", "d"], ibsr.InvalidTypeError, "dtype"),
     ],
 )
 def test_bad_actions_are_named_errors_and_nothing_is_half_stepped(actions, error, match):

@@ -153,7 +153,12 @@ fn sim(c: &mut Criterion) {
     }
     let options = RenderOptions::default();
     g.bench_function("render_maze4x4", |b| {
-        b.iter(|| black_box(grid.render(&options)))
+        b.iter(|| {
+            black_box(
+                grid.render(&options)
+                    .expect("the default options draw maze4x4"),
+            )
+        })
     });
     g.finish();
 }

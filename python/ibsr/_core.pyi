@@ -262,7 +262,7 @@ class Agent:
     def load(path: str | os.PathLike[str]) -> Agent: ...
     def to_bytes(self) -> bytes: ...
     @staticmethod
-    def from_bytes(data: bytes) -> Agent: ...
+    def from_bytes(data: bytes | bytearray) -> Agent: ...
     def __reduce__(self) -> tuple[Any, tuple[bytes]]: ...
 
 @final
@@ -311,7 +311,7 @@ class Scene:
         robot: Sequence[float] | None = None,
         sonar: _ArrayLike | None = None,
         trajectory: _ArrayLike | None = None,
-        pixels_per_metre: float = 100.0,
+        pixels_per_metre: float | None = None,
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
@@ -324,7 +324,7 @@ class Scene:
         robot: Sequence[float] | None = None,
         sonar: _ArrayLike | None = None,
         trajectory: _ArrayLike | None = None,
-        pixels_per_metre: float = 100.0,
+        pixels_per_metre: float | None = None,
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
@@ -398,7 +398,7 @@ class Task:
     def render(
         self,
         *,
-        pixels_per_metre: float = 100.0,
+        pixels_per_metre: float | None = None,
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
@@ -458,7 +458,7 @@ class VecTask:
         self,
         index: int,
         *,
-        pixels_per_metre: float = 100.0,
+        pixels_per_metre: float | None = None,
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,

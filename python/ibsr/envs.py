@@ -53,24 +53,30 @@ def check_render_mode(render_mode: str | None, modes: Sequence[str]) -> None:
 
 def checked_action(action: object, n_actions: int) -> int:
     """``action`` as an int if it is what ``Discrete(n_actions)`` holds: a Python or NumPy
-    integer (or a 0-d integer array); a bool, float, str or anything else is an
-    ``ibsr.InvalidTypeError`` (an ``InvalidParameterError``, ``ValueError`` and
-    ``TypeError``), not truncated or parsed. The range is checked by the task
-    (``ActionOutOfRangeError``), whatever the integer's size.
+    integer of any integer dtype (or a 0-d integer array); a bool, float, str or anything
+    else is an ``ibsr.InvalidTypeError`` (an ``InvalidParameterError``, ``ValueError`` and
+    ``TypeError``) naming the type given, not truncated or parsed. The range is checked by
+    the task (``ActionOutOfRangeError``), whatever the integer's size.
+
+    Two deliberate differences from ``Discrete.contains`` (docs/design.md §12): a bool is
+    rejected (Gymnasium takes ``True`` as the int 1), and a NumPy unsigned integer in range
+    is accepted (Gymnasium refuses ``np.uint64(3)`` because uint64 does not cast to int64).
 
     >>> checked_action(np.int64(3), 9)
     3
     >>> checked_action(2.9, 9)
     Traceback (most recent call last):
     ...
-    ibsr.InvalidTypeError: invalid parameter `action` = 2.9: must be an integer of Discrete(9)
+    ibsr.InvalidTypeError: invalid parameter `action`: expected an integer of Discrete(9), got float
     """
     integer = isinstance(action, int | np.integer) or (
         isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu"
     )
     if not integer or isinstance(action, bool | np.bool_):
         raise _core.InvalidTypeError(
-            f"invalid parameter `action` = {action!r}: must be an integer of Discrete({n_actions})"
+            f"invalid parameter `action`: expected an integer of Discrete({n_actions}), "
+            f"got {type(action).__name__}"
+            + (f" of dtype {action.dtype}" if isinstance(action, np.ndarray) else "")
         )
     return int(action)  # type: ignore[call-overload]
 

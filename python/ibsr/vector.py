@@ -66,11 +66,13 @@ class NavigationVectorEnv(VectorEnv[npt.NDArray[np.int64], npt.NDArray[np.int64]
     versions (``MultiDiscrete``, int64).
 
     ## Step
-    ``step(actions)`` takes an integer array of shape ``(num_envs,)`` with every entry in
-    ``0..n_actions`` (else ``ShapeMismatchError`` or ``ActionOutOfRangeError``, raised before
-    any sub-env moves) and returns ``(observations, rewards, terminated, truncated, info)``:
-    int64, float64, bool, bool arrays of shape ``(num_envs,)``, and ``info["heuristic"]``,
-    the ``(num_envs, n_actions)`` costs I(s'_a) (with Gymnasium's ``"_heuristic"`` mask).
+    ``step(actions)`` takes an integer array-like of shape ``(num_envs,)`` (any integer
+    dtype) with every entry in ``0..n_actions`` (else ``ShapeMismatchError``,
+    ``InvalidTypeError`` for a float, bool, str or object dtype, or ``ActionOutOfRangeError``,
+    raised before any sub-env moves) and returns
+    ``(observations, rewards, terminated, truncated, info)``: int64, float64, bool, bool
+    arrays of shape ``(num_envs,)``, and ``info["heuristic"]``, the ``(num_envs, n_actions)``
+    costs I(s'_a) (with Gymnasium's ``"_heuristic"`` mask).
 
     ## Autoreset
     ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP``: the step after a sub-env's
@@ -246,8 +248,11 @@ class NavigationVectorEnv(VectorEnv[npt.NDArray[np.int64], npt.NDArray[np.int64]
                 f"shape mismatch for `actions`: expected ({self.num_envs},), got {array.shape}"
             )
         if array.dtype.kind not in "iu":
-            raise _core.ActionOutOfRangeError(
-                f"actions must be integers in 0..{self._tasks.n_actions}, got dtype {array.dtype}"
+            # As the single env: a bool is not an action (Gymnasium's MultiDiscrete would
+            # cast it), nor is a float (not truncated) or a str (not parsed).
+            raise _core.InvalidTypeError(
+                f"invalid parameter `actions`: expected integers in 0..{self._tasks.n_actions}, "
+                f"got dtype {array.dtype}"
             )
         if array.dtype == np.int64 and array.flags.c_contiguous:
             return array
@@ -263,11 +268,12 @@ class NavigationVectorEnv(VectorEnv[npt.NDArray[np.int64], npt.NDArray[np.int64]
 
 def _checked_count(name: str, value: object) -> int:
     """``value`` as a count of at least 1 (the native layer checks the upper bounds), or
-    ``InvalidParameterError`` naming ``name``: not a bool, a float or a string, and not an
-    integer too large for the native layer (which would raise a bare ``OverflowError``)."""
+    ``InvalidParameterError`` naming ``name``: not a bool, a float or a string
+    (``InvalidTypeError``), and not an integer too large for the native layer (which would
+    raise a bare ``OverflowError``)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise _core.InvalidParameterError(
-            f"invalid parameter `{name}` = {value!r}: must be an integer"
+        raise _core.InvalidTypeError(
+            f"invalid parameter `{name}`: expected an integer, got {type(value).__name__}"
         )
     count = int(value)
     if count < 1:

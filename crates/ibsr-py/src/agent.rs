@@ -11,7 +11,9 @@ use pyo3::types::{PyBytes, PyDict, PyString};
 
 use std::sync::{Mutex, MutexGuard};
 
-use crate::convert::{Int, Seed, f64_vector, state_index, table_to_numpy};
+use crate::convert::{
+    Flag, Float, FsPath, Int, Seed, Text, f64_vector, state_index, table_to_numpy,
+};
 use crate::errors::{IntoPyResult, Kind, detach_guarded, new_err};
 use crate::py_task::PyTask;
 use crate::record::record_to_dict;
@@ -25,7 +27,7 @@ const ALIASES: [(&str, &str); 1] = [("lam", "lambda")];
 fn overrides_value(py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<serde_json::Value> {
     let renamed = PyDict::new(py);
     for (k, v) in overrides.iter() {
-        let key: String = k.extract()?;
+        let key = k.extract::<Text>()?.get("**overrides")?;
         let key = ALIASES
             .iter()
             .find(|(alias, _)| *alias == key)
@@ -56,8 +58,13 @@ pub fn build_config(
         complete = value(dict)?;
         ConfigBase::Complete(&complete)
     } else {
-        return Err(pyo3::exceptions::PyTypeError::new_err(
-            "`name_or_config` must be an agent name (str) or a complete config (dict)",
+        return Err(new_err(
+            Kind::InvalidType,
+            format!(
+                "invalid parameter `name_or_config`: expected an agent name (str) or a \
+                 complete config (dict), got {}",
+                name_or_config.get_type().name()?
+            ),
         ));
     };
     let overrides = overrides.filter(|o| !o.is_empty()).map(value).transpose()?;
@@ -72,7 +79,20 @@ fn space_of(
     if let Ok(space) = space_or_env.cast::<PyStateSpace>() {
         return Ok((space.get().inner.clone(), n_actions.unwrap_or(9)));
     }
-    let task = PyTask::unwrap_env(space_or_env)?;
+    let task = PyTask::unwrap_env("space_or_env", space_or_env).map_err(|_| {
+        new_err(
+            Kind::InvalidType,
+            format!(
+                "invalid parameter `space_or_env`: expected a StateSpace, an ibsr environment \
+                 or a Task, got {}",
+                space_or_env
+                    .get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ),
+        )
+    })?;
     let inner = task.get().lock()?;
     Ok((
         inner.state_space().clone(),
@@ -146,8 +166,8 @@ impl PyAgent {
 
     /// The complete configuration of a preset, as a dict (what ``.config`` would return).
     #[staticmethod]
-    fn preset_config<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        config_dict(py, &AgentConfig::by_name(name).py()?)
+    fn preset_config<'py>(py: Python<'py>, name: Text) -> PyResult<Bound<'py, PyAny>> {
+        config_dict(py, &AgentConfig::by_name(&name.get("name")?).py()?)
     }
 
     /// Starts an episode: traces, temperature and the LRLE window reset; Q carries over.
@@ -205,10 +225,10 @@ impl PyAgent {
         &self,
         state: Int,
         action: Int,
-        reward: f64,
+        reward: Float,
         next_state: Int,
         next_action: Int,
-        terminal: bool,
+        terminal: Flag,
     ) -> PyResult<()> {
         let mut agent = self.lock()?;
         let step = crate::learners::step(
@@ -227,8 +247,8 @@ impl PyAgent {
     /// ``run_experiment``). The same seeds give bit-identical results. The environment is
     /// left where the run ended: reset it before stepping it from Python again.
     #[pyo3(signature = (
-        env, episodes = Int::Value(6), steps = Int::Value(3600), seed = Seed(0), goal_mode = "latch", *, latch_steps = Int::Value(5),
-        record_trajectory = false, measure_time = true
+        env, episodes = Int::Value(6), steps = Int::Value(3600), seed = Seed(0), goal_mode = Text::of("latch"), *,
+        latch_steps = Int::Value(5), record_trajectory = Flag::of(false), measure_time = Flag::of(true)
     ),
     text_signature = "($self, env, episodes=6, steps=3600, seed=0, goal_mode='latch', *, latch_steps=5, record_trajectory=False, measure_time=True)"
     )]
@@ -240,20 +260,20 @@ impl PyAgent {
         episodes: Int,
         steps: Int,
         seed: Seed,
-        goal_mode: &str,
+        goal_mode: Text,
         latch_steps: Int,
-        record_trajectory: bool,
-        measure_time: bool,
+        record_trajectory: Flag,
+        measure_time: Flag,
     ) -> PyResult<Bound<'py, PyDict>> {
         let config = train_config(
             &episodes,
             &steps,
-            goal_mode,
+            &goal_mode.get("goal_mode")?,
             &latch_steps,
-            record_trajectory,
-            measure_time,
+            record_trajectory.get("record_trajectory")?,
+            measure_time.get("measure_time")?,
         )?;
-        let task = PyTask::unwrap_env(env)?;
+        let task = PyTask::unwrap_env("env", env)?;
         let mut task = task.get().lock()?;
         let task = &mut *task;
         let mut agent = self.lock()?;
@@ -269,7 +289,7 @@ impl PyAgent {
     /// ``total_reward``, ``reached_goal``, ``steps``, ``collisions``, ``path_length`` and
     /// ``trajectories`` (a list of (steps + 1, 2) position arrays).
     #[pyo3(
-        signature = (env, episodes = Int::Value(1), steps = Int::Value(3600), seed = Seed(0), *, policy = "agent"),
+        signature = (env, episodes = Int::Value(1), steps = Int::Value(3600), seed = Seed(0), *, policy = Text::of("agent")),
         text_signature = "($self, env, episodes=1, steps=3600, seed=0, *, policy='agent')"
     )]
     fn evaluate<'py>(
@@ -279,13 +299,13 @@ impl PyAgent {
         episodes: Int,
         steps: Int,
         seed: Seed,
-        policy: &str,
+        policy: Text,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let policy = policy.parse::<Policy>().py()?;
+        let policy = policy.get("policy")?.parse::<Policy>().py()?;
         // Every episode's result is kept (with its trajectory of up to steps + 1 positions):
         // both are bounded before anything is allocated, as for a training run.
         let (episodes, steps) = crate::limits::run_shape(&episodes, &steps)?;
-        let task = PyTask::unwrap_env(env)?;
+        let task = PyTask::unwrap_env("env", env)?;
         let mut task = task.get().lock()?;
         let task = &mut *task;
         let agent = self.lock()?;
@@ -370,7 +390,8 @@ impl PyAgent {
 
     /// Writes the agent (config, Q table, RNG and episode state) to ``path`` atomically.
     /// Raises PersistError if the file cannot be written.
-    fn save(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+    fn save(&self, py: Python<'_>, path: FsPath) -> PyResult<()> {
+        let path = path.get("path")?;
         let agent = self.lock()?;
         let agent = &*agent;
         detach_guarded(py, || agent.save(&path))?.py()
@@ -379,7 +400,8 @@ impl PyAgent {
     /// Reads an agent written by ``save``; continues exactly where the saved one stopped.
     /// Raises PersistError for a missing, truncated, corrupt or mismatched file.
     #[staticmethod]
-    fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
+    fn load(py: Python<'_>, path: FsPath) -> PyResult<Self> {
+        let path = path.get("path")?;
         let inner = detach_guarded(py, || Agent::load(&path))?.py()?;
         Ok(Self::new_from(inner))
     }
@@ -391,8 +413,9 @@ impl PyAgent {
 
     /// An agent from the bytes of ``to_bytes``.
     #[staticmethod]
-    fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        Ok(Self::new_from(Agent::from_bytes(data).py()?))
+    fn from_bytes(data: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let data = crate::convert::byte_string("data", data)?;
+        Ok(Self::new_from(Agent::from_bytes(&data).py()?))
     }
 
     /// Pickling support: an agent pickles as the bytes of ``to_bytes``.

@@ -64,6 +64,230 @@ impl Int {
     }
 }
 
+/// A scalar argument as Python gave it, before it is checked: the value, or why it is not
+/// one. Extraction never fails, so that [`Arg::get`] names the parameter, as for [`Int`]:
+/// a value of another type is an `InvalidTypeError` naming the parameter, what it must be
+/// and the type given (never the value itself, which may be a long or private string).
+#[derive(Debug, Clone)]
+pub enum Arg<T> {
+    /// A value of the right type.
+    Value(T),
+    /// Not of the right type: the name of its type.
+    NotOfType(String),
+    /// Of the right type, but with no value of `T` (an integer beyond the float range, a
+    /// string that is not valid Unicode): what is wrong, for the message.
+    Unrepresentable(&'static str),
+}
+
+/// A real-number argument (docs/design.md §12): a Python `float` or `int`, a NumPy floating
+/// or integer scalar, or any other `numbers.Real` (`fractions.Fraction`); not a bool (nor
+/// NumPy's), a str, a complex, `None`, or an array (0-d arrays included).
+pub type Float = Arg<f64>;
+/// A flag argument: `True`/`False` or a NumPy bool; not an integer, not a str.
+pub type Flag = Arg<bool>;
+/// A string argument: a `str`, nothing else (a name is not parsed out of another type).
+pub type Text = Arg<String>;
+/// A file-system path argument: a `str` or an `os.PathLike` giving one.
+pub type FsPath = Arg<std::path::PathBuf>;
+
+/// What [`Arg`] can hold, and how it is recognised.
+pub trait Scalar: Sized {
+    /// What the argument must be, for the message ("a real number").
+    const EXPECTED: &'static str;
+    /// The value of `obj`, or why it is not one.
+    fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self>;
+}
+
+/// The name of `obj`'s type, for messages.
+fn type_name(obj: Borrowed<'_, '_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// `numbers.Real`, imported once.
+static REAL: pyo3::sync::PyOnceLock<Py<pyo3::types::PyType>> = pyo3::sync::PyOnceLock::new();
+
+impl Scalar for f64 {
+    const EXPECTED: &'static str = "a real number (int or float, not bool)";
+
+    fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self> {
+        use pyo3::types::{PyFloat, PyInt};
+        // bool is an int (and numbers.Real) in Python, and NumPy's bool converts: `True` is
+        // not a reward or a length.
+        if obj.is_instance_of::<PyBool>() || type_name(obj) == "bool" {
+            return Arg::NotOfType(type_name(obj));
+        }
+        let real = obj.is_instance_of::<PyFloat>()
+            || obj.is_instance_of::<PyInt>()
+            || REAL
+                .import(obj.py(), "numbers", "Real")
+                .and_then(|real| obj.is_instance(real))
+                .unwrap_or(false);
+        if !real {
+            return Arg::NotOfType(type_name(obj));
+        }
+        match obj.extract::<f64>() {
+            Ok(v) => Arg::Value(v),
+            // An int beyond ±1.8e308 (OverflowError), or a Real whose __float__ fails.
+            Err(_) => Arg::Unrepresentable("a number beyond the range of a float (±1.8e308)"),
+        }
+    }
+}
+
+impl Scalar for bool {
+    const EXPECTED: &'static str = "a bool";
+
+    fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self> {
+        // pyo3's conversion takes `bool` and NumPy's bool only (not 0/1, not a str).
+        obj.extract::<bool>()
+            .map_or_else(|_| Arg::NotOfType(type_name(obj)), Arg::Value)
+    }
+}
+
+impl Scalar for String {
+    const EXPECTED: &'static str = "a str";
+
+    fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self> {
+        match obj.cast::<pyo3::types::PyString>() {
+            Ok(s) => s.to_str().map_or(
+                Arg::Unrepresentable("a str that is not valid Unicode (a lone surrogate)"),
+                |s| Arg::Value(s.to_owned()),
+            ),
+            Err(_) => Arg::NotOfType(type_name(obj)),
+        }
+    }
+}
+
+impl Scalar for std::path::PathBuf {
+    const EXPECTED: &'static str = "a path (str or os.PathLike)";
+
+    fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self> {
+        // pyo3's conversion calls os.fspath: str and os.PathLike (surrogate-escaped bytes of
+        // the file system's encoding included), not bytes.
+        obj.extract::<std::path::PathBuf>()
+            .map_or_else(|_| Arg::NotOfType(type_name(obj)), Arg::Value)
+    }
+}
+
+impl<'a, 'py, T: Scalar> FromPyObject<'a, 'py> for Arg<T> {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        Ok(T::convert(obj))
+    }
+}
+
+impl<T> Arg<T> {
+    /// The value, or an error naming `name`: `InvalidTypeError` for a value of another type,
+    /// `InvalidParameterError` for one of this type that has no value of `T`.
+    pub fn get(self, name: &str) -> PyResult<T>
+    where
+        T: Scalar,
+    {
+        match self {
+            Arg::Value(v) => Ok(v),
+            Arg::NotOfType(t) => Err(new_err(
+                Kind::InvalidType,
+                format!(
+                    "invalid parameter `{name}`: expected {}, got {t}",
+                    T::EXPECTED
+                ),
+            )),
+            Arg::Unrepresentable(what) => Err(new_err(
+                Kind::InvalidParameter,
+                format!("invalid parameter `{name}`: {what}"),
+            )),
+        }
+    }
+
+    /// An argument holding `value` (a signature's default).
+    pub fn of(value: impl Into<T>) -> Self {
+        Arg::Value(value.into())
+    }
+}
+
+/// A keyword dict argument (`params`, `agent_params`), or `InvalidTypeError` naming it.
+/// `None` is no dict.
+pub fn dict<'a, 'py>(
+    name: &str,
+    value: Option<&'a Bound<'py, PyAny>>,
+) -> PyResult<Option<&'a Bound<'py, pyo3::types::PyDict>>> {
+    match value {
+        None => Ok(None),
+        Some(v) if v.is_none() => Ok(None),
+        Some(v) => v.cast::<pyo3::types::PyDict>().map(Some).map_err(|_| {
+            new_err(
+                Kind::InvalidType,
+                format!(
+                    "invalid parameter `{name}`: expected a dict or None, got {}",
+                    v.get_type()
+                        .name()
+                        .map(|n| n.to_string())
+                        .unwrap_or_default()
+                ),
+            )
+        }),
+    }
+}
+
+/// A sequence of integers (`sizes`, `features`): a list, tuple or 1-D integer array of
+/// [`Int`]s. A str, bytes, dict or set (iterable, but not sequences of integers) is an
+/// `InvalidTypeError` naming `name`, as is an element that is not an integer.
+pub fn int_sequence(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<i128>> {
+    use pyo3::types::{PyList, PySequence, PyString, PyTuple};
+    let not_sequence = || {
+        new_err(
+            Kind::InvalidType,
+            format!(
+                "invalid parameter `{name}`: expected a sequence of integers, got {}",
+                value
+                    .get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ),
+        )
+    };
+    let sequence = value.is_instance_of::<PyList>()
+        || value.is_instance_of::<PyTuple>()
+        || value.cast::<PyUntypedArray>().is_ok_and(|a| a.ndim() == 1)
+        || (value.cast::<PySequence>().is_ok()
+            && !value.is_instance_of::<PyString>()
+            && !value.is_instance_of::<pyo3::types::PyBytes>()
+            && !value.is_instance_of::<pyo3::types::PyByteArray>());
+    if !sequence {
+        return Err(not_sequence());
+    }
+    let items = value.try_iter().map_err(|_| not_sequence())?;
+    let mut out = Vec::new();
+    for item in items {
+        let item = item?;
+        out.push(Int::extract(item.as_borrowed())?.get(name)?);
+    }
+    Ok(out)
+}
+
+/// A bytes argument: `bytes` or `bytearray` (copied), or `InvalidTypeError` naming `name`
+/// (not a str, and not a list of integers or an int, which `bytes()` would also take).
+pub fn byte_string(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<u8>> {
+    use pyo3::types::{PyByteArray, PyBytes};
+    if let Ok(b) = value.cast::<PyBytes>() {
+        return Ok(b.as_bytes().to_vec());
+    }
+    if let Ok(b) = value.cast::<PyByteArray>() {
+        return Ok(b.to_vec());
+    }
+    Err(new_err(
+        Kind::InvalidType,
+        format!(
+            "invalid parameter `{name}`: expected bytes or bytearray, got {}",
+            value.get_type().name()?
+        ),
+    ))
+}
+
 /// A seed: an integer in `[0, 2^64)`; anything else is an `InvalidParameterError` (an
 /// `InvalidTypeError` if it is not an integer), not an `OverflowError`.
 #[derive(Debug, Clone, Copy)]

@@ -83,8 +83,10 @@ const SPECS: [Spec; 14] = [
         "InvalidTypeError",
         Some(Kind::InvalidParameter),
         Some(Builtin::Type),
-        "An argument of the wrong type: a float, str or bool where an integer is expected, a \
-         complex, str, bool or object array where numbers are (also a TypeError).",
+        "An argument of the wrong type (the message names it, what it must be and the type \
+         given): a float, str or bool where an integer is expected, a bool or str where a real \
+         number is, an int where a bool or str is, a complex, str, bool or object array where \
+         numbers are (also a TypeError).",
     ),
     (
         Kind::StateOutOfRange,

@@ -48,8 +48,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::agent::{build_config, train_config};
-use crate::convert::{Int, Seed, bounded_count, count};
+use crate::convert::{Flag, Int, Seed, Text, bounded_count, count, dict};
 use crate::errors::{IntoPyResult, build_err, panic_err};
+use crate::errors::{Kind, new_err};
 use crate::limits::MAX_RUNS;
 use crate::py_task::task_spec;
 use crate::record::record_to_dict;
@@ -86,7 +87,7 @@ use crate::scene::scene_from_py;
 #[pyfunction]
 #[pyo3(signature = (
     scene, task, agent, agent_params = None, *, n_runs, seed, episodes = Int::Value(6), steps = Int::Value(3600),
-    goal_mode = "latch", task_params = None, threads = None, record_trajectory = true,
+    goal_mode = Text::of("latch"), task_params = None, threads = None, record_trajectory = Flag::of(true),
     progress = None, first_run = Int::Value(0), latch_steps = Int::Value(5), cancel = None
 ),
 text_signature = "(scene, task, agent, agent_params=None, *, n_runs, seed, episodes=6, steps=3600, goal_mode='latch', task_params=None, threads=None, record_trajectory=True, progress=None, first_run=0, latch_steps=5, cancel=None)"
@@ -95,22 +96,55 @@ text_signature = "(scene, task, agent, agent_params=None, *, n_runs, seed, episo
 pub fn run_experiment<'py>(
     py: Python<'py>,
     scene: &Bound<'py, PyAny>,
-    task: &str,
+    task: Text,
     agent: &Bound<'py, PyAny>,
-    agent_params: Option<&Bound<'py, PyDict>>,
+    agent_params: Option<&Bound<'py, PyAny>>,
     n_runs: Int,
     seed: Seed,
     episodes: Int,
     steps: Int,
-    goal_mode: &str,
-    task_params: Option<&Bound<'py, PyDict>>,
+    goal_mode: Text,
+    task_params: Option<&Bound<'py, PyAny>>,
     threads: Option<Int>,
-    record_trajectory: bool,
-    progress: Option<Py<PyAny>>,
+    record_trajectory: Flag,
+    progress: Option<Bound<'py, PyAny>>,
     first_run: Int,
     latch_steps: Int,
-    cancel: Option<&Bound<'py, PyCancelToken>>,
+    cancel: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let task = task.get("task")?;
+    let (agent_params, task_params) = (
+        dict("agent_params", agent_params)?,
+        dict("task_params", task_params)?,
+    );
+    // None (the default, and an explicit None) is no callback / no token.
+    let progress = match progress.filter(|p| !p.is_none()) {
+        Some(p) if !p.is_callable() => {
+            return Err(new_err(
+                Kind::InvalidType,
+                format!(
+                    "invalid parameter `progress`: expected a callable or None, got {}",
+                    p.get_type().name()?
+                ),
+            ));
+        }
+        p => p.map(Bound::unbind),
+    };
+    let cancel = match cancel.filter(|c| !c.is_none()) {
+        None => None,
+        Some(c) => Some(c.cast::<PyCancelToken>().map_err(|_| {
+            new_err(
+                Kind::InvalidType,
+                format!(
+                    "invalid parameter `cancel`: expected a CancelToken or None, got {}",
+                    c.get_type()
+                        .name()
+                        .map(|n| n.to_string())
+                        .unwrap_or_default()
+                ),
+            )
+        })?),
+    };
     let n_runs = bounded_count("n_runs", &n_runs, MAX_RUNS)?;
     // Below 2^63 - MAX_RUNS, `first_run + n_runs` cannot overflow (and fits the u64 a run's
     // index becomes in its seeds).
@@ -124,13 +158,13 @@ pub fn run_experiment<'py>(
     let config = train_config(
         &episodes,
         &steps,
-        goal_mode,
+        &goal_mode.get("goal_mode")?,
         &latch_steps,
-        record_trajectory,
+        record_trajectory.get("record_trajectory")?,
         true,
     )?;
     let scene = scene_from_py(scene)?;
-    let spec = task_spec(task, scene, task_params)?;
+    let spec = task_spec(&task, scene, task_params)?;
     spec.build().map_err(build_err)?; // check once, with the error's own Python type
     let flag = cancel.map_or_else(Arc::default, |c| c.get().flag.clone());
 

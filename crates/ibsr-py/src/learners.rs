@@ -6,7 +6,8 @@ use numpy::PyArray2;
 use pyo3::prelude::*;
 
 use crate::convert::{
-    Int, action_index, count, f64_table, index_below, state_index, table_to_numpy,
+    Flag, Float, Int, Text, action_index, count, f64_table, index_below, state_index,
+    table_to_numpy,
 };
 use crate::errors::{IntoPyResult, Kind, new_err};
 
@@ -15,12 +16,12 @@ use crate::errors::{IntoPyResult, Kind, new_err};
 pub fn step(
     n_states: usize,
     n_actions: usize,
-    (state, action, reward, next_state, next_action, terminal): (Int, Int, f64, Int, Int, bool),
+    (state, action, reward, next_state, next_action, terminal): (Int, Int, Float, Int, Int, Flag),
 ) -> PyResult<Step> {
     Ok(Step {
         state: state_index(&state, n_states)?,
         action: action_index(&action, n_actions)?,
-        reward,
+        reward: reward.get("reward")?,
         next_state: index_below(
             "next_state",
             &next_state,
@@ -35,7 +36,7 @@ pub fn step(
             Kind::ActionOutOfRange,
             "actions",
         )?,
-        terminal,
+        terminal: terminal.get("terminal")?,
     })
 }
 
@@ -51,10 +52,10 @@ macro_rules! learner_methods {
                 &mut self,
                 state: Int,
                 action: Int,
-                reward: f64,
+                reward: Float,
                 next_state: Int,
                 next_action: Int,
-                terminal: bool,
+                terminal: Flag,
             ) -> PyResult<()> {
                 let step = step(
                     self.inner.n_states(),
@@ -149,14 +150,18 @@ learner_methods!(
     "Ends an episode (Q-learning keeps no per-episode state; present for symmetry).",
     {
         #[new]
-        #[pyo3(signature = (n_states, n_actions, *, alpha = 0.1, gamma = 0.9, q0 = None))]
+        #[pyo3(
+            signature = (n_states, n_actions, *, alpha = Float::of(0.1), gamma = Float::of(0.9), q0 = None),
+            text_signature = "(n_states, n_actions, *, alpha=0.1, gamma=0.9, q0=None)"
+        )]
         fn new(
             n_states: Int,
             n_actions: Int,
-            alpha: f64,
-            gamma: f64,
+            alpha: Float,
+            gamma: Float,
             q0: Option<&Bound<'_, PyAny>>,
         ) -> PyResult<Self> {
+            let (alpha, gamma) = (alpha.get("alpha")?, gamma.get("gamma")?);
             let (n_s, n_a, q0) = shape_and_q0(n_states, n_actions, q0)?;
             let mut inner = QLearning::new(n_s, n_a, alpha, gamma).py()?;
             if let Some(q0) = q0 {
@@ -202,8 +207,9 @@ learner_methods!(
     {
         #[new]
         #[pyo3(signature = (
-            n_states, n_actions, *, alpha = 0.1, gamma = 0.9, lam = 0.9, q0 = None,
-            trace_mode = "exact", max_states = Int::Value(21), min_trace = 0.01
+            n_states, n_actions, *, alpha = Float::of(0.1), gamma = Float::of(0.9),
+            lam = Float::of(0.9), q0 = None, trace_mode = Text::of("exact"),
+            max_states = Int::Value(21), min_trace = Float::of(0.01)
         ),
         text_signature = "(n_states, n_actions, *, alpha=0.1, gamma=0.9, lam=0.9, q0=None, trace_mode='exact', max_states=21, min_trace=0.01)"
         )]
@@ -211,16 +217,19 @@ learner_methods!(
         fn new(
             n_states: Int,
             n_actions: Int,
-            alpha: f64,
-            gamma: f64,
-            lam: f64,
+            alpha: Float,
+            gamma: Float,
+            lam: Float,
             q0: Option<&Bound<'_, PyAny>>,
-            trace_mode: &str,
+            trace_mode: Text,
             max_states: Int,
-            min_trace: f64,
+            min_trace: Float,
         ) -> PyResult<Self> {
+            let (alpha, gamma, lam) = (alpha.get("alpha")?, gamma.get("gamma")?, lam.get("lam")?);
+            let (trace_mode, min_trace) =
+                (trace_mode.get("trace_mode")?, min_trace.get("min_trace")?);
             let (n_s, n_a, q0) = shape_and_q0(n_states, n_actions, q0)?;
-            let mode = match trace_mode {
+            let mode = match trace_mode.as_str() {
                 "exact" => TraceMode::Exact,
                 "truncated" => TraceMode::Truncated {
                     max_states: count("max_states", &max_states)?,

@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use std::sync::{Mutex, MutexGuard};
 
-use crate::convert::{Int, Seed, action_index, vector_to_numpy};
+use crate::convert::{Flag, Float, Int, Seed, Text, action_index, dict, vector_to_numpy};
 use ibsr_sim::{AnyTask, TaskKind, TaskSpec};
 
 use crate::errors::{IntoPyResult, Kind, build_err, detach_guarded, new_err};
@@ -61,8 +61,9 @@ impl PyTask {
     }
 
     /// The Task behind `value`: a Task itself, or an ibsr Gymnasium env (wrappers are
-    /// unwrapped through `.unwrapped`, and the env keeps its Task in `.task`).
-    pub fn unwrap_env<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTask>> {
+    /// unwrapped through `.unwrapped`, and the env keeps its Task in `.task`); anything else
+    /// is an `InvalidTypeError` naming the parameter `name`.
+    pub fn unwrap_env<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTask>> {
         if let Ok(task) = value.cast::<PyTask>() {
             return Ok(task.clone());
         }
@@ -72,10 +73,13 @@ impl PyTask {
             .ok();
         match inner.as_ref().map(|t| t.cast::<PyTask>()) {
             Some(Ok(task)) => Ok(task.clone()),
-            _ => Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "expected an ibsr environment or Task, got {}",
-                value.get_type().name()?
-            ))),
+            _ => Err(new_err(
+                Kind::InvalidType,
+                format!(
+                    "invalid parameter `{name}`: expected an ibsr environment or Task, got {}",
+                    value.get_type().name()?
+                ),
+            )),
         }
     }
 }
@@ -88,12 +92,18 @@ impl PyTask {
     /// ``scene`` defaults to ``"maze4x4"``. ``params`` overrides fields of the task's
     /// configuration (see ``.config`` for the full set and its defaults).
     #[new]
-    #[pyo3(signature = (scene = None, task = "grid", params = None))]
+    #[pyo3(
+        signature = (scene = None, task = Text::of("grid"), params = None),
+        text_signature = "(scene=None, task='grid', params=None)"
+    )]
     fn new(
         scene: Option<&Bound<'_, PyAny>>,
-        task: &str,
-        params: Option<&Bound<'_, pyo3::types::PyDict>>,
+        task: Text,
+        params: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let task = task.get("task")?;
+        let task = task.as_str();
+        let params = dict("params", params)?;
         let scene = match scene {
             Some(s) => scene_from_py(s)?,
             None => Scene::builtin("maze4x4").py()?,
@@ -122,9 +132,14 @@ impl PyTask {
     /// Core's grid world from a text map (see the class docstring); cells of ``cell_size``
     /// metres, reward +``reward`` at the goal and -``reward`` for bumping into a wall.
     #[staticmethod]
-    #[pyo3(signature = (text, cell_size = 0.5, reward = 10.0))]
-    fn gridworld(text: &str, cell_size: f64, reward: f64) -> PyResult<Self> {
-        let world = GridWorld::parse(text)
+    #[pyo3(
+        signature = (text, cell_size = Float::of(0.5), reward = Float::of(10.0)),
+        text_signature = "(text, cell_size=0.5, reward=10.0)"
+    )]
+    fn gridworld(text: Text, cell_size: Float, reward: Float) -> PyResult<Self> {
+        let text = text.get("text")?;
+        let (cell_size, reward) = (cell_size.get("cell_size")?, reward.get("reward")?);
+        let world = GridWorld::parse(&text)
             .py()?
             .with_cell_size(cell_size)
             .py()?
@@ -136,7 +151,7 @@ impl PyTask {
                 scene: None,
             }),
             recipe: Recipe::GridWorld {
-                text: text.to_string(),
+                text,
                 cell_size,
                 reward,
             },
@@ -269,21 +284,28 @@ impl PyTask {
 
     /// The current frame as a (height, width, 3) uint8 array: the scene, the robot with its
     /// sonar cones, and the trajectory since the last reset (the grid world draws the robot's
-    /// cell centre, without sonars).
+    /// cell centre, without sonars). ``pixels_per_metre=None`` is 100 px/m, lowered for a
+    /// scene too large for a 2^24-pixel image; a number is that exact scale, at most 2000
+    /// (``InvalidParameterError`` beyond, or when the image would be too large). ``margin``
+    /// is at most 1000 pixels.
     #[pyo3(
-        signature = (*, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true),
-        text_signature = "($self, *, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+        signature = (
+            *, pixels_per_metre = None, margin = Int::Value(12), show_cells = Flag::of(true),
+            show_start = Flag::of(true)
+        ),
+        text_signature = "($self, *, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
     )]
     fn render<'py>(
         &self,
         py: Python<'py>,
-        pixels_per_metre: f64,
+        pixels_per_metre: Option<Float>,
         margin: Int,
-        show_cells: bool,
-        show_start: bool,
+        show_cells: Flag,
+        show_start: Flag,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
-        let image = render_task(&*self.lock()?, &options)?;
+        let image = render_task(&*self.lock()?, |scene| {
+            render::options(scene, pixels_per_metre, margin, show_cells, show_start)
+        })?;
         render::image_to_numpy(py, image)
     }
 
@@ -368,11 +390,15 @@ pub fn task_spec(
 }
 
 /// The current frame of `task`: the scene, the robot with its sonar cones, and the trajectory
-/// since the last reset (a grid world built from text has no scene and cannot be drawn).
-pub fn render_task(task: &AnyTask, options: &ibsr_sim::RenderOptions) -> PyResult<ibsr_sim::Image> {
-    Ok(match task {
-        AnyTask::Grid(t) => t.render(options),
-        AnyTask::Wheels(t) => t.render(options),
+/// since the last reset (a grid world built from text has no scene and cannot be drawn),
+/// with the drawing options `options` makes for the task's scene.
+pub fn render_task(
+    task: &AnyTask,
+    options: impl FnOnce(&Scene) -> PyResult<ibsr_sim::RenderOptions>,
+) -> PyResult<ibsr_sim::Image> {
+    match task {
+        AnyTask::Grid(t) => t.render(&options(t.scene())?).py(),
+        AnyTask::Wheels(t) => t.render(&options(t.scene())?).py(),
         AnyTask::GridWorld { world, scene } => {
             let scene = scene.as_deref().ok_or_else(|| {
                 new_err(
@@ -383,11 +409,11 @@ pub fn render_task(task: &AnyTask, options: &ibsr_sim::RenderOptions) -> PyResul
             let [x, y] = world.position();
             render::draw(
                 scene,
-                options,
+                &options(scene)?,
                 Some(ibsr_sim::Pose::new(x, y, 0.0)),
                 None,
                 &[],
-            )?
+            )
         }
-    })
+    }
 }

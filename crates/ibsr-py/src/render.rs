@@ -5,40 +5,46 @@ use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
 
-use crate::convert::{Int, f64_array, f64_vector};
-use crate::errors::{Kind, new_err};
+use crate::convert::{Flag, Float, Int, f64_array, f64_vector};
+use crate::errors::{IntoPyResult, Kind, new_err};
 
-/// The drawing options of the Python keyword arguments, checked.
+/// The drawing options of the Python keyword arguments, as Rust checks them
+/// ([`RenderOptions::validate`], and the image size when drawn).
+///
+/// `pixels_per_metre = None` (the default) is 100 px/m, lowered for a scene too large to draw
+/// at that scale ([`RenderOptions::fitted`]): a picture of any scene. A number given is
+/// drawn at exactly that scale, or is an `InvalidParameterError` naming its limit.
 pub fn options(
-    pixels_per_metre: f64,
+    scene: &Scene,
+    pixels_per_metre: Option<Float>,
     margin: Int,
-    show_cells: bool,
-    show_start: bool,
+    show_cells: Flag,
+    show_start: Flag,
 ) -> PyResult<RenderOptions> {
-    if !(pixels_per_metre.is_finite() && pixels_per_metre > 0.0 && pixels_per_metre <= 2000.0) {
-        return Err(new_err(
+    let (show_cells, show_start) = (show_cells.get("show_cells")?, show_start.get("show_start")?);
+    let margin = margin.get("margin")?;
+    let margin = usize::try_from(margin).map_err(|_| {
+        new_err(
             Kind::InvalidParameter,
             format!(
-                "invalid parameter `pixels_per_metre` = {pixels_per_metre}: must be a finite \
-                 number in (0, 2000]"
+                "invalid parameter `margin` = {margin}: must be in [0, {}] pixels",
+                ibsr_sim::render::MAX_MARGIN
             ),
-        ));
-    }
-    let margin = margin.get("margin")?;
-    let margin = usize::try_from(margin)
-        .ok()
-        .filter(|&m| m <= 10_000)
-        .ok_or_else(|| {
-            new_err(
-                Kind::InvalidParameter,
-                format!("invalid parameter `margin` = {margin}: must be in [0, 10000] pixels"),
-            )
-        })?;
-    Ok(RenderOptions {
-        pixels_per_metre,
+        )
+    })?;
+    let explicit = pixels_per_metre
+        .map(|p| p.get("pixels_per_metre"))
+        .transpose()?;
+    let options = RenderOptions {
+        pixels_per_metre: explicit.unwrap_or(RenderOptions::default().pixels_per_metre),
         margin,
         show_cells,
         show_start,
+    };
+    options.validate().py()?;
+    Ok(match explicit {
+        Some(_) => options,
+        None => options.fitted(scene),
     })
 }
 
@@ -118,7 +124,7 @@ pub fn draw(
             "invalid parameter `sonar`: sonar cones are drawn from the robot: give `robot` too",
         ));
     }
-    Ok(render_rgb(
+    render_rgb(
         scene,
         options,
         &Overlay {
@@ -126,5 +132,6 @@ pub fn draw(
             sonar,
             trajectory,
         },
-    ))
+    )
+    .py()
 }

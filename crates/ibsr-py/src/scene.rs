@@ -6,8 +6,9 @@ use ibsr_sim::Scene;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::Int;
+use crate::convert::{Flag, Float, FsPath, Int, Seed, Text, f64_vector};
 use crate::errors::IntoPyResult;
+use crate::errors::{Kind, new_err};
 use crate::render;
 
 /// A scene: a rectangular area (metres, origin at its bottom-left corner, x east, y north),
@@ -67,8 +68,8 @@ impl PyScene {
 impl PyScene {
     /// A built-in scene by name.
     #[staticmethod]
-    fn builtin(name: &str) -> PyResult<Self> {
-        Ok(Self::from(Scene::builtin(name).py()?))
+    fn builtin(name: Text) -> PyResult<Self> {
+        Ok(Self::from(Scene::builtin(&name.get("name")?).py()?))
     }
 
     /// The names of the built-in scenes.
@@ -79,21 +80,27 @@ impl PyScene {
 
     /// Reads and validates a TOML scene file.
     #[staticmethod]
-    fn load(path: PathBuf) -> PyResult<Self> {
-        Ok(Self::from(Scene::load(&path).py()?))
+    fn load(path: FsPath) -> PyResult<Self> {
+        Ok(Self::from(Scene::load(&path.get("path")?).py()?))
     }
 
     /// Parses and validates TOML text; ``origin`` prefixes every error message.
     #[staticmethod]
-    #[pyo3(signature = (text, origin = "<string>"))]
-    fn from_toml(text: &str, origin: &str) -> PyResult<Self> {
-        Ok(Self::from(Scene::from_toml_str(text, origin).py()?))
+    #[pyo3(
+        signature = (text, origin = Text::of("<string>")),
+        text_signature = "(text, origin='<string>')"
+    )]
+    fn from_toml(text: Text, origin: Text) -> PyResult<Self> {
+        let (text, origin) = (text.get("text")?, origin.get("origin")?);
+        Ok(Self::from(Scene::from_toml_str(&text, &origin).py()?))
     }
 
     /// A built-in name or a path to a TOML file, whichever ``name_or_path`` is.
     #[staticmethod]
-    fn resolve(name_or_path: &str) -> PyResult<Self> {
-        Ok(Self::from(Scene::resolve(name_or_path).py()?))
+    fn resolve(name_or_path: Text) -> PyResult<Self> {
+        Ok(Self::from(
+            Scene::resolve(&name_or_path.get("name_or_path")?).py()?,
+        ))
     }
 
     /// A generated scene (docs/design.md §5): ``kind`` ``"scatter"`` (tilted sticks of the
@@ -104,24 +111,30 @@ impl PyScene {
     /// to goal; raises InvalidParameterError naming a bad argument and SceneError when no
     /// passable layout was found (lower the density).
     #[staticmethod]
-    #[pyo3(signature = (kind, width, height, density, seed = 0, *, cell_size = 0.5, reserve_route = true))]
+    #[pyo3(
+        signature = (
+            kind, width, height, density, seed = Seed(0), *, cell_size = Float::of(0.5),
+            reserve_route = Flag::of(true)
+        ),
+        text_signature = "(kind, width, height, density, seed=0, *, cell_size=0.5, reserve_route=True)"
+    )]
     fn generate(
-        kind: &str,
-        width: f64,
-        height: f64,
-        density: f64,
-        seed: u64,
-        cell_size: f64,
-        reserve_route: bool,
+        kind: Text,
+        width: Float,
+        height: Float,
+        density: Float,
+        seed: Seed,
+        cell_size: Float,
+        reserve_route: Flag,
     ) -> PyResult<Self> {
         let options = ibsr_sim::GenerateOptions {
-            kind: kind.parse::<ibsr_sim::SceneKind>().py()?,
-            width,
-            height,
-            density,
-            seed,
-            cell_size,
-            reserve_route,
+            kind: kind.get("kind")?.parse::<ibsr_sim::SceneKind>().py()?,
+            width: width.get("width")?,
+            height: height.get("height")?,
+            density: density.get("density")?,
+            seed: seed.0,
+            cell_size: cell_size.get("cell_size")?,
+            reserve_route: reserve_route.get("reserve_route")?,
         };
         Ok(Self::from(ibsr_sim::generate(&options).py()?))
     }
@@ -159,8 +172,8 @@ impl PyScene {
     }
 
     /// Writes the scene as a TOML file, atomically.
-    fn save(&self, path: PathBuf) -> PyResult<()> {
-        self.inner.save(&path).py()
+    fn save(&self, path: FsPath) -> PyResult<()> {
+        self.inner.save(&path.get("path")?).py()
     }
 
     /// The start pose ``(x, y, heading_deg)``.
@@ -200,39 +213,57 @@ impl PyScene {
     /// ``(x, y, theta)`` and ``goal`` ``(x, y)``, in the map frame (metres, radians).
     #[staticmethod]
     #[pyo3(signature = (
-        yaml_path, *, start, goal, goal_radius = 0.5, cell_size = 0.5, name = "ros_map",
-        unknown_is_occupied = true
-    ))]
+        yaml_path, *, start, goal, goal_radius = Float::of(0.5), cell_size = Float::of(0.5),
+        name = Text::of("ros_map"), unknown_is_occupied = Flag::of(true)
+    ),
+    text_signature = "(yaml_path, *, start, goal, goal_radius=0.5, cell_size=0.5, name='ros_map', unknown_is_occupied=True)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn from_ros_map(
-        yaml_path: PathBuf,
+        yaml_path: FsPath,
         start: &Bound<'_, PyAny>,
-        goal: (f64, f64),
-        goal_radius: f64,
-        cell_size: f64,
-        name: &str,
-        unknown_is_occupied: bool,
+        goal: &Bound<'_, PyAny>,
+        goal_radius: Float,
+        cell_size: Float,
+        name: Text,
+        unknown_is_occupied: Flag,
     ) -> PyResult<Self> {
+        let yaml_path: PathBuf = yaml_path.get("yaml_path")?;
         let start = render::pose(Some(start))?.unwrap_or(ibsr_sim::Pose::new(0.0, 0.0, 0.0));
+        let goal = match f64_vector("goal", goal)?[..] {
+            [x, y] => [x, y],
+            ref other => {
+                return Err(new_err(
+                    Kind::ShapeMismatch,
+                    format!(
+                        "shape mismatch for `goal`: expected (x, y), got {} values",
+                        other.len()
+                    ),
+                ));
+            }
+        };
         let options = ibsr_sim::RosMapOptions {
-            name: name.to_string(),
+            name: name.get("name")?,
             start,
-            goal: [goal.0, goal.1],
-            goal_radius,
-            cell_size,
-            unknown_is_occupied,
+            goal,
+            goal_radius: goal_radius.get("goal_radius")?,
+            cell_size: cell_size.get("cell_size")?,
+            unknown_is_occupied: unknown_is_occupied.get("unknown_is_occupied")?,
         };
         Ok(Self::from(Scene::from_ros_map(&yaml_path, &options).py()?))
     }
 
     /// Draws the scene (walls, start, goal, cells) as a (height, width, 3) uint8 array, with
     /// an optional ``robot`` pose ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and
-    /// a ``trajectory`` of (k, 2) positions.
+    /// a ``trajectory`` of (k, 2) positions. ``pixels_per_metre=None`` is 100 px/m, lowered
+    /// for a scene too large for a 2^24-pixel image; a number is that exact scale, at most
+    /// 2000 (``InvalidParameterError`` beyond, or when the image would be too large).
+    /// ``margin`` is at most 1000 pixels.
     #[pyo3(signature = (
-        *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = Int::Value(12),
-        show_cells = true, show_start = true
+        *, robot = None, sonar = None, trajectory = None, pixels_per_metre = None,
+        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true)
     ),
-    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
@@ -241,10 +272,10 @@ impl PyScene {
         robot: Option<&Bound<'py, PyAny>>,
         sonar: Option<&Bound<'py, PyAny>>,
         trajectory: Option<&Bound<'py, PyAny>>,
-        pixels_per_metre: f64,
+        pixels_per_metre: Option<Float>,
         margin: Int,
-        show_cells: bool,
-        show_start: bool,
+        show_cells: Flag,
+        show_start: Flag,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         let image = self.draw(
             robot,
@@ -260,23 +291,24 @@ impl PyScene {
 
     /// Writes the picture of ``render`` (same arguments) as a PNG file, atomically.
     #[pyo3(signature = (
-        path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0,
-        margin = Int::Value(12), show_cells = true, show_start = true
+        path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = None,
+        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true)
     ),
-    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn save_png(
         &self,
-        path: PathBuf,
+        path: FsPath,
         robot: Option<&Bound<'_, PyAny>>,
         sonar: Option<&Bound<'_, PyAny>>,
         trajectory: Option<&Bound<'_, PyAny>>,
-        pixels_per_metre: f64,
+        pixels_per_metre: Option<Float>,
         margin: Int,
-        show_cells: bool,
-        show_start: bool,
+        show_cells: Flag,
+        show_start: Flag,
     ) -> PyResult<()> {
+        let path = path.get("path")?;
         let image = self.draw(
             robot,
             sonar,
@@ -309,12 +341,18 @@ impl PyScene {
         robot: Option<&Bound<'_, PyAny>>,
         sonar: Option<&Bound<'_, PyAny>>,
         trajectory: Option<&Bound<'_, PyAny>>,
-        pixels_per_metre: f64,
+        pixels_per_metre: Option<Float>,
         margin: Int,
-        show_cells: bool,
-        show_start: bool,
+        show_cells: Flag,
+        show_start: Flag,
     ) -> PyResult<ibsr_sim::Image> {
-        let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
+        let options = render::options(
+            &self.inner,
+            pixels_per_metre,
+            margin,
+            show_cells,
+            show_start,
+        )?;
         let robot = render::pose(robot)?;
         let sonar = render::sonar(sonar)?;
         let trajectory = render::trajectory(trajectory)?;
@@ -347,8 +385,17 @@ pub fn scene_from_py(value: &Bound<'_, PyAny>) -> PyResult<Scene> {
         return Scene::resolve(&text).py();
     }
     let path: PathBuf = value.extract().map_err(|_| {
-        pyo3::exceptions::PyTypeError::new_err(
-            "`scene` must be a Scene, a built-in scene name or a path to a TOML file",
+        new_err(
+            Kind::InvalidType,
+            format!(
+                "invalid parameter `scene`: expected a Scene, a built-in scene name or a path \
+                 to a TOML file, got {}",
+                value
+                    .get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ),
         )
     })?;
     Scene::load(&path).py()

@@ -3,7 +3,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use crate::convert::{f64_vector, vector_to_numpy};
+use crate::convert::{Float, f64_vector, vector_to_numpy};
 use crate::errors::IntoPyResult;
 
 /// The Boltzmann (softmax) distribution over scores ``z`` at ``temperature`` T:
@@ -16,9 +16,10 @@ use crate::errors::IntoPyResult;
 pub fn boltzmann<'py>(
     py: Python<'py>,
     z: &Bound<'py, PyAny>,
-    temperature: f64,
+    temperature: Float,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let z = f64_vector("z", z)?;
+    let temperature = temperature.get("temperature")?;
     let mut out = vec![0.0; z.len()];
     ibsr_core::select::boltzmann(&z, temperature, &mut out)
         .map_err(|mut e| {

@@ -4,7 +4,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::convert::{Int, count, f64_array, state_index, vector_to_numpy};
+use crate::convert::{Int, count, f64_array, int_sequence, state_index, vector_to_numpy};
 use crate::errors::IntoPyResult;
 use crate::errors::{Kind, new_err};
 
@@ -32,10 +32,10 @@ impl From<&ibsr_core::StateSpace> for PyStateSpace {
 impl PyStateSpace {
     #[new]
     #[pyo3(signature = (sizes))]
-    fn new(sizes: Vec<Int>) -> PyResult<Self> {
-        let sizes = sizes
-            .iter()
-            .map(|k| count("sizes", k))
+    fn new(sizes: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let sizes = int_sequence("sizes", sizes)?
+            .into_iter()
+            .map(|k| count("sizes", &Int::Value(k)))
             .collect::<PyResult<Vec<_>>>()?;
         Ok(Self {
             inner: ibsr_core::StateSpace::new(sizes).py()?,
@@ -63,11 +63,8 @@ impl PyStateSpace {
     /// The state index of a feature tuple (one value per input variable).
     ///
     /// Raises InvalidFeaturesError if the tuple has the wrong length or a value out of range.
-    fn index(&self, features: Vec<Int>) -> PyResult<usize> {
-        let features = features
-            .iter()
-            .map(|x| x.get("features"))
-            .collect::<PyResult<Vec<i128>>>()?;
+    fn index(&self, features: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let features = int_sequence("features", features)?;
         let fs: Vec<usize> = features
             .iter()
             .map(|&x| usize::try_from(x).unwrap_or(usize::MAX))

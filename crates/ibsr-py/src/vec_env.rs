@@ -17,7 +17,7 @@ use ibsr_sim::{AnyTask, StepBuffers, VecTask};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::convert::{Int, count};
+use crate::convert::{Flag, Float, Int, Text, count, dict};
 use crate::errors::{IntoPyResult, Kind, build_err, detach_guarded, new_err};
 use crate::py_task::{render_task, task_spec};
 use crate::render;
@@ -59,15 +59,20 @@ impl PyVecTask {
     /// ``num_envs`` sub-tasks of kind ``task`` on ``scene`` with overrides ``params``;
     /// episodes truncated after ``max_episode_steps`` steps (None: never).
     #[new]
-    #[pyo3(signature = (num_envs, scene = None, task = "grid", params = None, max_episode_steps = None))]
+    #[pyo3(
+        signature = (num_envs, scene = None, task = Text::of("grid"), params = None, max_episode_steps = None),
+        text_signature = "(num_envs, scene=None, task='grid', params=None, max_episode_steps=None)"
+    )]
     fn new(
         py: Python<'_>,
         num_envs: Int,
         scene: Option<&Bound<'_, PyAny>>,
-        task: &str,
-        params: Option<&Bound<'_, pyo3::types::PyDict>>,
+        task: Text,
+        params: Option<&Bound<'_, PyAny>>,
         max_episode_steps: Option<Int>,
     ) -> PyResult<Self> {
+        let task = task.get("task")?;
+        let params = dict("params", params)?;
         let n = count("num_envs", &num_envs)?;
         // Before anything is built: a huge `num_envs` is an error, not an allocation.
         ibsr_sim::vec_task::check_len(n).py()?;
@@ -78,7 +83,7 @@ impl PyVecTask {
             Some(s) => scene_from_py(s)?,
             None => ibsr_sim::Scene::builtin("maze4x4").py()?,
         };
-        let spec = task_spec(task, scene, params)?;
+        let spec = task_spec(&task, scene, params)?;
         let tasks = detach_guarded(py, || {
             (0..n).map(|_| spec.build()).collect::<Result<Vec<_>, _>>()
         })?
@@ -130,11 +135,8 @@ impl PyVecTask {
 
     /// Resets sub-task ``i`` with ``seeds[i]``; returns new arrays of the start states
     /// (int64, (N,)) and heuristics (float64, (N, n_actions)).
-    fn reset<'py>(
-        &self,
-        py: Python<'py>,
-        seeds: PyReadonlyArray1<'py, u64>,
-    ) -> PyResult<ResetArrays<'py>> {
+    fn reset<'py>(&self, py: Python<'py>, seeds: &Bound<'py, PyAny>) -> PyResult<ResetArrays<'py>> {
+        let seeds = typed_array::<u64>("seeds", "uint64", seeds)?;
         let mut guard = self.batch()?;
         let batch = &mut *guard;
         copy_seeds(&mut batch.seeds, "seeds", &seeds)?;
@@ -163,9 +165,11 @@ impl PyVecTask {
     fn step<'py>(
         &self,
         py: Python<'py>,
-        actions: PyReadonlyArray1<'py, i64>,
-        reset_seeds: PyReadonlyArray1<'py, u64>,
+        actions: &Bound<'py, PyAny>,
+        reset_seeds: &Bound<'py, PyAny>,
     ) -> PyResult<(StepArrays<'py>, usize)> {
+        let actions = typed_array::<i64>("actions", "int64", actions)?;
+        let reset_seeds = typed_array::<u64>("reset_seeds", "uint64", reset_seeds)?;
         let mut guard = self.batch()?;
         let batch = &mut *guard;
         let actions = contiguous("actions", actions.as_slice())?;
@@ -228,17 +232,20 @@ impl PyVecTask {
     /// The current frame of sub-task ``index`` as a (height, width, 3) uint8 array (see
     /// ``Task.render``).
     #[pyo3(
-        signature = (index, *, pixels_per_metre = 100.0, margin = Int::Value(12), show_cells = true, show_start = true),
-        text_signature = "($self, index, *, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+        signature = (
+            index, *, pixels_per_metre = None, margin = Int::Value(12),
+            show_cells = Flag::of(true), show_start = Flag::of(true)
+        ),
+        text_signature = "($self, index, *, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
     )]
     fn render<'py>(
         &self,
         py: Python<'py>,
         index: Int,
-        pixels_per_metre: f64,
+        pixels_per_metre: Option<Float>,
         margin: Int,
-        show_cells: bool,
-        show_start: bool,
+        show_cells: Flag,
+        show_start: Flag,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let n = self.num_envs;
         let index = index.get("index")?;
@@ -251,8 +258,9 @@ impl PyVecTask {
                     format!("invalid parameter `index` = {index}: must lie in 0..{n}"),
                 )
             })?;
-        let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
-        let image = render_task(self.batch()?.inner.task(i), &options)?;
+        let image = render_task(self.batch()?.inner.task(i), |scene| {
+            render::options(scene, pixels_per_metre, margin, show_cells, show_start)
+        })?;
         render::image_to_numpy(py, image)
     }
 
@@ -303,6 +311,43 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray2<f64>>,
 );
+
+/// A 1-D NumPy array of `T` (`dtype` names it), read-only, or `InvalidTypeError` naming
+/// `name`: the batch takes the arrays `NavigationVectorEnv` builds, and converts nothing.
+fn typed_array<'py, T: numpy::Element>(
+    name: &str,
+    dtype: &str,
+    value: &Bound<'py, PyAny>,
+) -> PyResult<PyReadonlyArray1<'py, T>> {
+    let wrong = || {
+        let what = match value.cast::<numpy::PyUntypedArray>() {
+            Ok(a) => {
+                use numpy::PyUntypedArrayMethods;
+                format!(
+                    "a {}-D array of dtype {}",
+                    a.ndim(),
+                    a.dtype().str().map(|s| s.to_string()).unwrap_or_default()
+                )
+            }
+            Err(_) => value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default(),
+        };
+        new_err(
+            Kind::InvalidType,
+            format!("invalid parameter `{name}`: expected a 1-D {dtype} NumPy array, got {what}"),
+        )
+    };
+    let array = value.cast::<PyArray1<T>>().map_err(|_| wrong())?;
+    array.try_readonly().map_err(|_| {
+        new_err(
+            Kind::Busy,
+            format!("`{name}` is being written elsewhere (a mutable borrow of the array)"),
+        )
+    })
+}
 
 /// The memory of an array, which must be C-contiguous (the vector env allocates its own).
 fn contiguous<T>(name: &str, slice: Result<T, numpy::AsSliceError>) -> PyResult<T> {

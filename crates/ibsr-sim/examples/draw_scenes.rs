@@ -34,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sonar: Some(&sonar),
             trajectory: task.trajectory(),
         };
-        let img = render_rgb(&scene, &RenderOptions::default(), &overlay);
+        let img = render_rgb(&scene, &RenderOptions::default(), &overlay)?;
         let path = format!("{dir}/scene_{name}.png");
         img.save_png(&path)?;
         println!("{path}: {} x {} px", img.width, img.height);

@@ -61,8 +61,12 @@ macro_rules! robot_accessors {
         }
 
         /// Draws the scene with the robot, its current sonar cones and the trajectory since
-        /// the last reset (for Gymnasium's `rgb_array` rendering).
-        pub fn render(&self, options: &crate::render::RenderOptions) -> crate::render::Image {
+        /// the last reset (for Gymnasium's `rgb_array` rendering); options outside their
+        /// limits are an error, as for [`crate::render::render_rgb`].
+        pub fn render(
+            &self,
+            options: &crate::render::RenderOptions,
+        ) -> crate::error::Result<crate::render::Image> {
             self.nav.render(options)
         }
 
@@ -299,7 +303,10 @@ impl Navigation {
 
     /// The scene with the robot, its current sonar cones and the trajectory since the last
     /// reset: what both tasks draw for Gymnasium's `rgb_array` rendering.
-    pub fn render(&self, options: &crate::render::RenderOptions) -> crate::render::Image {
+    pub fn render(
+        &self,
+        options: &crate::render::RenderOptions,
+    ) -> crate::error::Result<crate::render::Image> {
         crate::render::render_rgb(
             &self.scene,
             options,

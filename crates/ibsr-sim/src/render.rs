@@ -54,8 +54,15 @@ impl Image {
     }
 }
 
-/// The largest image [`render_rgb`] draws (pixels); larger requests are scaled down.
+/// The largest image [`render_rgb`] draws (pixels); a larger request is an error (see
+/// [`RenderOptions::fitted`] for the scale that fits).
 pub const MAX_PIXELS: usize = 1 << 24;
+
+/// The largest scale [`render_rgb`] accepts (pixels per metre): half a millimetre a pixel.
+pub const MAX_PIXELS_PER_METRE: f64 = 2000.0;
+
+/// The widest margin [`render_rgb`] accepts (pixels).
+pub const MAX_MARGIN: usize = 1000;
 
 /// Cell grids with more cells than this are not drawn (they would be solid grey lines).
 const MAX_DRAWN_CELLS: usize = 40_000;
@@ -73,6 +80,71 @@ pub struct RenderOptions {
     pub show_cells: bool,
     /// Draw the start pose.
     pub show_start: bool,
+}
+
+impl RenderOptions {
+    /// `SimError::InvalidParameter` naming the option and its limit unless
+    /// `pixels_per_metre` is finite and in `(0, MAX_PIXELS_PER_METRE]` and `margin` at most
+    /// [`MAX_MARGIN`].
+    ///
+    /// ```
+    /// use ibsr_sim::RenderOptions;
+    /// assert!(RenderOptions::default().validate().is_ok());
+    /// let err = RenderOptions { pixels_per_metre: 0.0, ..RenderOptions::default() }.validate();
+    /// assert!(err.unwrap_err().to_string().contains("pixels_per_metre"));
+    /// ```
+    pub fn validate(&self) -> Result<()> {
+        let ppm = self.pixels_per_metre;
+        if !(ppm.is_finite() && ppm > 0.0 && ppm <= MAX_PIXELS_PER_METRE) {
+            return Err(SimError::invalid(
+                "pixels_per_metre",
+                ppm,
+                format!("a finite number in (0, {MAX_PIXELS_PER_METRE}]"),
+            ));
+        }
+        if self.margin > MAX_MARGIN {
+            return Err(SimError::invalid(
+                "margin",
+                self.margin,
+                format!("at most {MAX_MARGIN} pixels"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The largest scale (pixels per metre) at which `scene` with this margin fits
+    /// [`MAX_PIXELS`] in all and in each side (at least 0).
+    pub fn largest_scale(&self, scene: &Scene) -> f64 {
+        let (w, h) = (scene.width(), scene.height());
+        let m = 2.0 * self.margin as f64;
+        let pixels = MAX_PIXELS as f64;
+        // Each side: w · ppm + m ≤ MAX_PIXELS (rounded up: one pixel less); the area:
+        // (w · ppm + m)(h · ppm + m) ≤ MAX_PIXELS, solved for ppm.
+        let side = ((pixels - m - 1.0) / w).min((pixels - m - 1.0) / h);
+        let (a, b, c) = (w * h, m * (w + h) + w + h, (m + 1.0) * (m + 1.0) - pixels);
+        let area = (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
+        side.min(area).max(0.0)
+    }
+
+    /// These options with the scale lowered, if need be, to the largest at which `scene`
+    /// fits [`MAX_PIXELS`] (never raised): what a caller who wants *a* picture of any scene
+    /// at up to this scale asks for. [`render_rgb`] itself never rescales.
+    ///
+    /// ```
+    /// use ibsr_sim::{Overlay, RenderOptions, Scene, render_rgb};
+    /// let scene = Scene::builtin("maze4x4")?;
+    /// let huge = RenderOptions { pixels_per_metre: 2000.0, ..RenderOptions::default() };
+    /// assert!(render_rgb(&scene, &huge, &Overlay::default()).is_err()); // 8 000² px
+    /// let img = render_rgb(&scene, &huge.fitted(&scene), &Overlay::default())?;
+    /// assert!(img.width * img.height <= ibsr_sim::render::MAX_PIXELS);
+    /// # Ok::<(), ibsr_sim::SimError>(())
+    /// ```
+    pub fn fitted(&self, scene: &Scene) -> Self {
+        RenderOptions {
+            pixels_per_metre: self.pixels_per_metre.min(self.largest_scale(scene)),
+            ..*self
+        }
+    }
 }
 
 impl Default for RenderOptions {
@@ -249,31 +321,42 @@ impl Canvas {
     }
 }
 
-/// Draws `scene` with `overlay` on top.
+/// Draws `scene` with `overlay` on top, at exactly the scale and margin of `options`.
+///
+/// Options outside their limits ([`RenderOptions::validate`]) and an image of more than
+/// [`MAX_PIXELS`] pixels (in all, or on one side) are `SimError::InvalidParameter` naming
+/// the option and its limit, not silently replaced or scaled down: use
+/// [`RenderOptions::fitted`] to ask for the largest scale that fits.
 ///
 /// ```
 /// use ibsr_sim::{render::{render_rgb, Overlay, RenderOptions}, Scene};
 /// let scene = Scene::builtin("maze4x4")?;
-/// let img = render_rgb(&scene, &RenderOptions::default(), &Overlay::default());
+/// let img = render_rgb(&scene, &RenderOptions::default(), &Overlay::default())?;
 /// assert_eq!((img.width, img.height), (424, 424)); // 4 m at 100 px/m + 2 × 12 px
 /// assert_eq!(img.pixels.len(), 424 * 424 * 3);
+/// let bad = RenderOptions { margin: 5000, ..RenderOptions::default() };
+/// assert!(render_rgb(&scene, &bad, &Overlay::default()).is_err());
 /// # Ok::<(), ibsr_sim::SimError>(())
 /// ```
-pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>) -> Image {
-    let ppm = if options.pixels_per_metre.is_finite() && options.pixels_per_metre > 0.0 {
-        options.pixels_per_metre.min(2000.0)
-    } else {
-        RenderOptions::default().pixels_per_metre
-    };
-    // Keep the image within MAX_PIXELS whatever the scene and scale asked for.
-    let ppm = ppm.min((MAX_PIXELS as f64 / (scene.width() * scene.height())).sqrt());
-    // ... and each side within it too (a scene may be long and thin).
-    let ppm = ppm
-        .min(MAX_PIXELS as f64 / scene.width().abs())
-        .min(MAX_PIXELS as f64 / scene.height().abs());
-    let margin = options.margin.min(1000);
-    let width = (scene.width() * ppm).ceil() as usize + 2 * margin;
-    let height = (scene.height() * ppm).ceil() as usize + 2 * margin;
+pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>) -> Result<Image> {
+    options.validate()?;
+    let (ppm, margin) = (options.pixels_per_metre, options.margin);
+    let side = |metres: f64| (metres * ppm).ceil() + 2.0 * margin as f64;
+    let (w, h) = (side(scene.width()), side(scene.height()));
+    if w * h > MAX_PIXELS as f64 || w > MAX_PIXELS as f64 || h > MAX_PIXELS as f64 {
+        return Err(SimError::invalid(
+            "pixels_per_metre",
+            ppm,
+            format!(
+                "at most {:.6} for this {} × {} m scene with a {margin}-pixel margin (the \
+                 image would be {w} × {h} pixels, more than {MAX_PIXELS})",
+                options.largest_scale(scene),
+                scene.width(),
+                scene.height()
+            ),
+        ));
+    }
+    let (width, height) = (w as usize, h as usize);
     let mut cv = Canvas {
         img: Image {
             width,
@@ -350,5 +433,5 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
             WHITE,
         );
     }
-    cv.img
+    Ok(cv.img)
 }

@@ -1,6 +1,7 @@
 //! Rendering: pixels land where the geometry says, and PNGs decode back to the buffer.
 
-use ibsr_sim::{Overlay, Pose, RenderOptions, Scene, SceneParts, render_rgb};
+use ibsr_sim::render::{MAX_MARGIN, MAX_PIXELS, MAX_PIXELS_PER_METRE};
+use ibsr_sim::{Overlay, Pose, RenderOptions, Scene, SceneParts, SimError, render_rgb};
 
 /// The pixel of scene point `p` for 100 px/m and a 12 px margin, in a `height_m` scene.
 fn px(p: [f64; 2], height_m: f64) -> (usize, usize) {
@@ -27,7 +28,8 @@ fn walls_goal_robot_and_free_space_are_drawn_where_they_are() {
             sonar: Some(&sonar),
             trajectory: &[],
         },
-    );
+    )
+    .unwrap();
     assert_eq!((img.width, img.height), (424, 424));
     let at = |p: [f64; 2]| {
         let (x, y) = px(p, 4.0);
@@ -63,7 +65,8 @@ fn trajectories_and_cells_are_drawn() {
             trajectory: &path,
             ..Overlay::default()
         },
-    );
+    )
+    .unwrap();
     let (x, y) = px([1.5, 0.75], 4.0);
     let c = img.pixel(x, y).unwrap();
     assert!(c[0] > 200 && c[2] < 100, "trajectory pixel {c:?}");
@@ -80,7 +83,7 @@ fn trajectories_and_cells_are_drawn() {
 #[test]
 fn png_round_trip() {
     let scene = Scene::builtin("scatter6x6").unwrap();
-    let img = render_rgb(&scene, &RenderOptions::default(), &Overlay::default());
+    let img = render_rgb(&scene, &RenderOptions::default(), &Overlay::default()).unwrap();
     let dir = std::env::temp_dir().join(format!("ibsr_sim_render_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("scatter.png");
@@ -121,4 +124,125 @@ fn issue_render_of_an_unvalidated_scene_panicked() {
         };
         assert!(Scene::new(parts, "in code").is_err(), "{width} x {height}");
     }
+}
+
+/// The option an error names, and the limit its message states.
+fn rejected(scene: &Scene, options: RenderOptions) -> (String, String) {
+    match render_rgb(scene, &options, &Overlay::default()) {
+        Err(SimError::InvalidParameter { name, expected, .. }) => (name, expected),
+        other => panic!("{options:?}: expected InvalidParameter, got {other:?}"),
+    }
+}
+
+/// Regression: `render_rgb` replaced a non-finite or non-positive scale by 100 px/m, cut
+/// one above 2000 to 2000 and a margin above 1000 to 1000, and scaled a picture of more than
+/// MAX_PIXELS down, all silently. Each is now an error naming the option and its limit.
+#[test]
+fn issue_render_options_outside_their_limits_were_silently_replaced() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    for ppm in [
+        0.0,
+        -1.0,
+        f64::NAN,
+        f64::INFINITY,
+        MAX_PIXELS_PER_METRE * 1.0001,
+    ] {
+        let (name, expected) = rejected(
+            &maze,
+            RenderOptions {
+                pixels_per_metre: ppm,
+                ..RenderOptions::default()
+            },
+        );
+        assert_eq!(name, "pixels_per_metre", "{ppm}");
+        assert!(expected.contains("2000"), "{expected}");
+    }
+    let (name, expected) = rejected(
+        &maze,
+        RenderOptions {
+            margin: MAX_MARGIN + 1,
+            ..RenderOptions::default()
+        },
+    );
+    assert_eq!(name, "margin");
+    assert!(expected.contains("1000"), "{expected}");
+    // Both limits themselves are accepted, and drawn at exactly that scale and margin.
+    let at_limits = RenderOptions {
+        pixels_per_metre: 500.0,
+        margin: MAX_MARGIN,
+        ..RenderOptions::default()
+    };
+    let img = render_rgb(&maze, &at_limits, &Overlay::default()).unwrap();
+    assert_eq!((img.width, img.height), (4 * 500 + 2000, 4 * 500 + 2000));
+    // 4 m at 2000 px/m is 8024 x 8024 px, beyond MAX_PIXELS (2^24 = 4096²): refused, with the
+    // largest scale that fits in the message.
+    let (name, expected) = rejected(
+        &maze,
+        RenderOptions {
+            pixels_per_metre: MAX_PIXELS_PER_METRE,
+            ..RenderOptions::default()
+        },
+    );
+    assert_eq!(name, "pixels_per_metre");
+    assert!(
+        expected.contains("1017.") && expected.contains("8024 × 8024"),
+        "{expected}"
+    );
+}
+
+/// `fitted` lowers the scale to the largest at which the image fits MAX_PIXELS (by hand for
+/// a square scene: (4 ppm + 1 + 24)² ≤ 2^24 gives ppm ≤ (4096 − 25) / 4 = 1017.75), never
+/// raises it, and the image drawn at that scale fits.
+#[test]
+fn fitted_options_take_the_largest_scale_that_fits() {
+    let maze = Scene::builtin("maze4x4").unwrap();
+    let asked = RenderOptions {
+        pixels_per_metre: MAX_PIXELS_PER_METRE,
+        ..RenderOptions::default()
+    };
+    let fitted = asked.fitted(&maze);
+    assert!(
+        (fitted.pixels_per_metre - 1017.75).abs() < 1e-9,
+        "{fitted:?}"
+    );
+    let img = render_rgb(&maze, &fitted, &Overlay::default()).unwrap();
+    assert!(img.width * img.height <= MAX_PIXELS);
+    assert_eq!(
+        RenderOptions::default().fitted(&maze),
+        RenderOptions::default()
+    );
+    // A long thin scene (100 m x 2 m): the area binds, (100 ppm + 25)(2 ppm + 25) ≤ 2^24.
+    let strip = Scene::new(
+        SceneParts {
+            width: 100.0,
+            height: 2.0,
+            cell_size: 0.5,
+            obstacles: Vec::new(),
+            start: ibsr_sim::scene::Start {
+                x: 1.0,
+                y: 1.0,
+                heading_deg: 0.0,
+            },
+            goal: ibsr_sim::scene::Goal {
+                x: 99.0,
+                y: 1.0,
+                radius: 0.5,
+            },
+            ..maze.into_parts()
+        },
+        "in code",
+    )
+    .unwrap();
+    let f = asked.fitted(&strip);
+    let side = |m: f64, ppm: f64| (m * ppm).ceil() + 24.0;
+    assert!(side(100.0, f.pixels_per_metre) * side(2.0, f.pixels_per_metre) <= MAX_PIXELS as f64);
+    // Within a pixel row of the limit: 1 % more scale does not fit.
+    let more = f.pixels_per_metre * 1.01;
+    assert!(side(100.0, more) * side(2.0, more) > MAX_PIXELS as f64);
+    assert!(render_rgb(&strip, &f, &Overlay::default()).is_ok());
+    let bigger = RenderOptions {
+        pixels_per_metre: more,
+        ..f
+    };
+    assert!(render_rgb(&strip, &bigger, &Overlay::default()).is_err());
 }
