@@ -283,6 +283,39 @@ def test_a_set_cancel_token_stops_run_experiment():
         ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=3, seed=1, cancel=token)
 
 
+def test_a_cancelled_run_experiment_keeps_the_runs_it_finished():
+    """Regression: a cancelled call threw its finished runs away. They ride on the
+    exception (``finished_runs``), each equal to its record in an uncancelled call, and
+    ``progress`` counted exactly them."""
+    token = ibsr.CancelToken()
+    counted = []
+
+    def progress(finished):
+        counted.append(finished)
+        if finished == 2:
+            token.cancel()
+
+    run = dict(seed=4, episodes=2, steps=300, threads=1)
+    with pytest.raises(ibsr.CancelledError) as info:
+        ibsr.run_experiment(
+            "maze4x4", "grid", "q-sr", n_runs=8, first_run=5, progress=progress, cancel=token, **run
+        )
+    finished = info.value.finished_runs
+    indices = [i for i, _ in finished]
+    # Runs go in order on one thread: a prefix of 5..13, at least the two counted, not all.
+    assert 2 <= len(indices) < 8 and indices == list(range(5, 5 + len(indices)))
+    assert counted == list(range(1, len(indices) + 1))
+    alone = ibsr.run_experiment("maze4x4", "grid", "q-sr", n_runs=len(indices), first_run=5, **run)
+    for (_, kept), fresh in zip(finished, alone, strict=True):
+        assert kept["seed"] == fresh["seed"]
+        np.testing.assert_array_equal(kept["rewards"], fresh["rewards"])
+        np.testing.assert_array_equal(kept["trajectory"], fresh["trajectory"])
+    # A token set before the call: no run finished, an empty list.
+    with pytest.raises(ibsr.CancelledError) as info:
+        ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=3, seed=1, cancel=token)
+    assert info.value.finished_runs == []
+
+
 def _stopped_within(stop, expected):
     """Start ``stop`` 0.3 s into a long ``run_experiment`` (about 35 s of wheels runs on one
     thread); the call must raise ``expected`` well before the runs could have finished."""

@@ -6,10 +6,12 @@ run committed before the signal is still in the store; ``--resume`` completes it
 same results as an uninterrupted run. The latencies are printed (``pytest -s``), and only
 loosely bounded: the machine may be busy."""
 
+import re
 import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -122,3 +124,60 @@ def test_sigint_while_the_files_are_written(tmp_path, reference):
     else:
         _assert_interrupted_state(out, code, err, at_signal)
         _resume_matches(out, reference)
+
+
+# The same study in chunks of 4 runs (one condition's runs in one native call).
+CHUNKED = tuple(
+    "4" if a == "1" and ARGS[i - 1] == "--chunk-runs" else a for i, a in enumerate(ARGS)
+)
+_REPORTED = re.compile(r"\b(\d+)/" + str(TOTAL_UNITS) + r"\b")
+
+
+def _reported(lines):
+    """The largest count of finished runs the progress bar printed."""
+    counts = [int(m.group(1)) for line in lines for m in _REPORTED.finditer(line)]
+    return max(counts, default=0)
+
+
+def test_sigint_inside_a_chunk_keeps_the_runs_it_finished(tmp_path, reference):
+    """Regression: on Ctrl-C the runs that had finished inside the chunk being run were
+    thrown away (only whole chunks reached the store), though the bar had counted them."""
+    assert CHUNKED != ARGS and "4" in CHUNKED
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ibsr", *CHUNKED, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 120
+    # Two runs of the first chunk of four reported, the chunk itself not yet stored.
+    while _reported(list(lines)) < 2:
+        assert proc.poll() is None, "".join(lines)
+        assert time.monotonic() < deadline, "no run was reported"
+        time.sleep(0.005)
+    at_signal = _units(out) or 0
+    proc.send_signal(signal.SIGINT)
+    code = proc.wait(timeout=120)
+    reader.join(timeout=10)
+    err = "".join(lines)
+    _assert_interrupted_state(out, code, err, at_signal)
+    reported = _reported(lines)
+    print(f"\nSIGINT inside a chunk: {reported} runs reported, {_units(out)} stored")
+    assert at_signal == 0, "the first chunk was complete before the signal: not the case"
+    assert reported >= 2
+    assert (_units(out) or 0) >= reported, err
+    # Resumed with chunks of one run, the store and files equal the uninterrupted run's
+    # (a run's seeds depend on the study's seed, its condition and its index only).
+    _resume_matches(out, reference)
+    _assert_same_results(out, reference)
+
+
+def _assert_same_results(out, reference):
+    from ibsr.experiment.store import RunStore
+
+    with RunStore.open(out) as a, RunStore.open(reference) as b:
+        assert a.results() == b.results()

@@ -76,6 +76,6 @@ pub use learner::{QLearning, Step, TraceMode, TrueOnlineSarsa};
 pub use rng::Rng;
 pub use space::{Discretiser, StateSpace};
 pub use train::{
-    GoalMode, RunRecord, TrainConfig, run_many, run_range_cancellable, run_range_with_progress,
-    train, train_cancellable,
+    GoalMode, RangeOutcome, RunRecord, TrainConfig, run_many, run_range_cancellable,
+    run_range_interruptible, run_range_with_progress, train, train_cancellable,
 };

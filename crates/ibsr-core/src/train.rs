@@ -735,8 +735,9 @@ pub fn run_range_with_progress<E: Env>(
 
 /// [`run_range_with_progress`] that stops once `cancel` is set: runs not yet started are
 /// skipped, runs in progress stop at their next step (see [`train_cancellable`]), and the
-/// result is [`Error::Cancelled`] (unless a run failed first, by run index). The flag is
-/// only read, so records of a batch that is not cancelled are exactly those of
+/// result is [`Error::Cancelled`] (unless a run failed first, by run index), the runs that
+/// had finished discarded ([`run_range_interruptible`] keeps them). The flag is only read,
+/// so records of a batch that is not cancelled are exactly those of
 /// [`run_range_with_progress`].
 ///
 /// ```
@@ -762,6 +763,69 @@ pub fn run_range_cancellable<E: Env>(
     progress: &(dyn Fn(usize) + Sync),
     cancel: &AtomicBool,
 ) -> Result<Vec<RunRecord>> {
+    let outcome = run_range_interruptible(
+        runs,
+        base_seed,
+        threads,
+        make_env,
+        agent_config,
+        train_config,
+        progress,
+        cancel,
+    )?;
+    if outcome.cancelled {
+        return Err(Error::Cancelled);
+    }
+    Ok(outcome.finished.into_iter().map(|(_, r)| r).collect())
+}
+
+/// What [`run_range_interruptible`] gives back: the runs that finished, and whether the
+/// cancel flag stopped any.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeOutcome {
+    /// `(run index in the whole batch, record)` of every run that finished, in run order.
+    /// Without cancellation: every run of the range.
+    pub finished: Vec<(usize, RunRecord)>,
+    /// Whether the flag stopped or skipped at least one run (those are not in `finished`).
+    pub cancelled: bool,
+}
+
+/// [`run_range_cancellable`] that keeps the runs that finished before the flag was set:
+/// a cancelled batch (Ctrl-C in the middle of a chunk of a study) returns them with
+/// `cancelled = true`, each exactly the record it has in an uncancelled batch (its seeds
+/// depend on `(base_seed, run index)` only), so that a run store can keep them and a
+/// resume runs only the others. `progress(finished)` is called for runs that finished only:
+/// a count reported is a count of records returned. An error of a run (not a cancellation)
+/// is the result, the first by run index.
+///
+/// ```
+/// use std::sync::atomic::{AtomicBool, Ordering};
+/// use ibsr_core::{AgentConfig, TrainConfig, gridworld::GridWorld};
+/// use ibsr_core::train::{run_range_interruptible, run_range_with_progress};
+///
+/// let env = |_run: usize| GridWorld::parse("S....\n.....\n....G");
+/// let config = TrainConfig { episodes: 2, steps_per_episode: 60, measure_time: false, ..TrainConfig::paper() };
+/// let agent = AgentConfig::tosl_ibsr();
+/// let cancel = AtomicBool::new(false);
+/// // One thread: the flag is set when the second run has finished.
+/// let stop_after_two = |n: usize| if n == 2 { cancel.store(true, Ordering::Relaxed) };
+/// let outcome = run_range_interruptible(3..7, 7, 1, env, &agent, &config, &stop_after_two, &cancel)?;
+/// assert!(outcome.cancelled);
+/// let all = run_range_with_progress(3..7, 7, 1, env, &agent, &config, &|_| {})?;
+/// assert_eq!(outcome.finished, vec![(3, all[0].clone()), (4, all[1].clone())]);
+/// # Ok::<(), ibsr_core::Error>(())
+/// ```
+#[allow(clippy::too_many_arguments)]
+pub fn run_range_interruptible<E: Env>(
+    runs: std::ops::Range<usize>,
+    base_seed: u64,
+    threads: usize,
+    make_env: impl Fn(usize) -> Result<E> + Sync,
+    agent_config: &AgentConfig,
+    train_config: &TrainConfig,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<RangeOutcome> {
     let (first_run, n_runs) = (runs.start, runs.len());
     agent_config.validate()?;
     train_config.validate()?;
@@ -791,10 +855,23 @@ pub fn run_range_cancellable<E: Env>(
                     train_config,
                     cancel,
                 );
-                progress(finished.fetch_add(1, Ordering::Relaxed) + 1);
+                if record.is_ok() {
+                    progress(finished.fetch_add(1, Ordering::Relaxed) + 1);
+                }
                 record
             })
             .collect()
     });
-    records.into_iter().collect()
+    let mut outcome = RangeOutcome {
+        finished: Vec::with_capacity(n_runs),
+        cancelled: false,
+    };
+    for (i, record) in records.into_iter().enumerate() {
+        match record {
+            Ok(r) => outcome.finished.push((first_run + i, r)),
+            Err(Error::Cancelled) => outcome.cancelled = true,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(outcome)
 }

@@ -124,3 +124,73 @@ fn an_unset_flag_gives_the_records_of_run_range_with_progress() {
         run_range_cancellable(2..5, 9, 2, make_env, &agent, &config(), &|_| {}, &cancel).unwrap();
     assert_eq!(plain, cancellable);
 }
+
+/// Regression: a cancelled batch threw away the runs it had finished (a study interrupted by
+/// Ctrl-C lost every finished run of the chunk it was running). `run_range_interruptible`
+/// returns them, each equal to its record in an uncancelled batch, and reports exactly them.
+#[test]
+fn issue_a_cancelled_batch_returned_none_of_its_finished_runs() {
+    let cancel = AtomicBool::new(false);
+    // Run 6 (the fifth of 2..9) sets the flag at its 40th step: on one thread, runs 2..6
+    // have finished, run 6 stops there and runs 7 and 8 are skipped.
+    let make_env = |run: usize| {
+        Ok(Tripwire {
+            world: GridWorld::parse(MAP)?,
+            steps: 0,
+            cancel_at: if run == 6 { 40 } else { usize::MAX },
+            cancel: &cancel,
+        })
+    };
+    let agent = AgentConfig::tosl_ibsr();
+    let reported = AtomicUsize::new(0);
+    let outcome = ibsr_core::train::run_range_interruptible(
+        2..9,
+        13,
+        1,
+        make_env,
+        &agent,
+        &config(),
+        &|n| reported.store(n, Ordering::Relaxed),
+        &cancel,
+    )
+    .unwrap();
+    assert!(outcome.cancelled);
+    let indices: Vec<usize> = outcome.finished.iter().map(|(i, _)| *i).collect();
+    assert_eq!(indices, [2, 3, 4, 5]);
+    assert_eq!(reported.into_inner(), 4, "only finished runs are reported");
+    // Each kept record is the one an uncancelled batch gives (plain grid worlds: the
+    // tripwire only counts steps).
+    let plain = |run: usize| {
+        let _ = run;
+        GridWorld::parse(MAP)
+    };
+    let all = run_range_with_progress(2..9, 13, 2, plain, &agent, &config(), &|_| {}).unwrap();
+    for (i, record) in &outcome.finished {
+        assert_eq!(record, &all[i - 2], "run {i}");
+    }
+    // The wrapper keeps its contract: a cancelled batch is an error.
+    cancel.store(true, Ordering::Relaxed);
+    let wrapped = run_range_cancellable(2..9, 13, 1, make_env, &agent, &config(), &|_| {}, &cancel);
+    assert!(matches!(wrapped, Err(Error::Cancelled)));
+}
+
+#[test]
+fn an_uncancelled_interruptible_batch_returns_every_run_in_order() {
+    let make_env = |_run: usize| GridWorld::parse(MAP);
+    let agent = AgentConfig::q_sr();
+    let cancel = AtomicBool::new(false);
+    let outcome = ibsr_core::train::run_range_interruptible(
+        4..8,
+        3,
+        3,
+        make_env,
+        &agent,
+        &config(),
+        &|_| {},
+        &cancel,
+    )
+    .unwrap();
+    let plain = run_range_with_progress(4..8, 3, 1, make_env, &agent, &config(), &|_| {}).unwrap();
+    assert!(!outcome.cancelled);
+    assert_eq!(outcome.finished, (4..8).zip(plain).collect::<Vec<_>>());
+}

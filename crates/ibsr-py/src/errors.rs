@@ -165,7 +165,8 @@ const SPECS: [Spec; 14] = [
         Some(Kind::Ibsr),
         None,
         "Runs stopped early because their cancel token was set (another thread was \
-         interrupted); the runs finished before that are lost with the call.",
+         interrupted); the runs finished before that are its `finished_runs` attribute, a \
+         list of (run index, record) pairs.",
     ),
 ];
 

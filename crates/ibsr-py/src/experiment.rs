@@ -43,7 +43,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::time::Duration;
 
-use ibsr_core::train::run_range_cancellable;
+use ibsr_core::train::{RangeOutcome, run_range_interruptible};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -71,7 +71,10 @@ use crate::scene::scene_from_py;
 /// time a run finishes; an exception it raises is re-raised after the runs. Ctrl-C (a signal
 /// seen within 0.1 s on the main thread) stops the runs at their next step and raises
 /// ``KeyboardInterrupt``; setting ``cancel`` (a ``CancelToken``) stops them likewise and
-/// raises ``CancelledError``. Either way no record is returned.
+/// raises ``CancelledError``. Either way the runs that had finished are not returned but
+/// kept on the exception, as its ``finished_runs`` attribute: a list of ``(run index,
+/// record)`` in run order (the records ``run_experiment`` would have returned for those
+/// runs), so that a study keeps them; ``progress`` counts finished runs only.
 ///
 /// Returns one dict per run, in run order: ``rewards`` and ``average_reward`` (episodes,
 /// steps) float64 (the running mean of reward from step 0 of each episode);
@@ -180,7 +183,7 @@ pub fn run_experiment<'py>(
             let worker = scope.spawn(move || {
                 let events = events; // dropped when the runs end: that ends the loop below
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run_range_cancellable(
+                    run_range_interruptible(
                         runs,
                         seed.0,
                         threads,
@@ -229,12 +232,39 @@ pub fn run_experiment<'py>(
             (outcome, interrupt, callback_error)
         })
     });
-    if let Some(e) = interrupt {
-        return Err(e);
+    let outcome = match (outcome, interrupt) {
+        // Interrupted: the runs that finished ride on the KeyboardInterrupt (a run's own
+        // error, if one failed meanwhile, is dropped for the interrupt).
+        (Ok(Ok(outcome)), Some(e)) => return Err(with_finished_runs(py, e, &outcome)),
+        (_, Some(e)) => return Err(e),
+        (outcome, None) => outcome?.py()?,
+    };
+    if outcome.cancelled {
+        let e = crate::errors::core_err(ibsr_core::Error::Cancelled);
+        return Err(with_finished_runs(py, e, &outcome));
     }
-    let records = outcome?.py()?;
     if let Some(e) = callback_error {
         return Err(e);
     }
-    records.iter().map(|r| record_to_dict(py, r)).collect()
+    outcome
+        .finished
+        .iter()
+        .map(|(_, r)| record_to_dict(py, r))
+        .collect()
+}
+
+/// `error` with the runs of a stopped batch that had finished as its attribute
+/// ``finished_runs``: a list of ``(run index, record dict)`` in run order (the index counts
+/// from the start of the batch, ``first_run`` included), so that a caller can keep them.
+fn with_finished_runs(py: Python<'_>, error: PyErr, outcome: &RangeOutcome) -> PyErr {
+    let finished: PyResult<Vec<(usize, Bound<'_, PyDict>)>> = outcome
+        .finished
+        .iter()
+        .map(|(i, r)| Ok((*i, record_to_dict(py, r)?)))
+        .collect();
+    let attached = finished.and_then(|runs| error.value(py).setattr("finished_runs", runs));
+    match attached {
+        Ok(()) => error,
+        Err(e) => e,
+    }
 }

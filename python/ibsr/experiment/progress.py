@@ -84,12 +84,16 @@ class RunProgress:
             self._running += n
             self._show()
 
-    def finished(self, n: int) -> None:
-        """``n`` units handed out earlier finished (and are in the store)."""
+    def finished(self, n: int, *, counted: bool = False) -> None:
+        """``n`` units handed out earlier finished (and are in the store); ``counted``: the
+        backend already counted each with :meth:`run_finished` as it finished."""
         with self._lock:
             self._running -= n
             self._show()
-            self._bar.update(n)
+            if counted:
+                self._bar.refresh()
+            else:
+                self._bar.update(n)
 
     def failed(self, n: int) -> None:
         """``n`` units handed out earlier failed."""

@@ -14,7 +14,7 @@ import logging
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from ibsr.experiment.backends import stream_chunks
+from ibsr.experiment.backends import Keep, stream_chunks
 from ibsr.experiment.extras import import_extra
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.units import Chunk, Protocol, StudyError
@@ -61,9 +61,14 @@ class RayBackend:
         return True
 
     def run(
-        self, protocol: Protocol, chunks: Iterable[Chunk], progress: RunProgress
+        self,
+        protocol: Protocol,
+        chunks: Iterable[Chunk],
+        progress: RunProgress,
+        keep: Keep | None = None,
     ) -> Iterator[tuple[Chunk, list[dict[str, Any]]]]:
-        """See :class:`ibsr.experiment.backends.Backend`."""
+        """See :class:`ibsr.experiment.backends.Backend`; ``keep`` is never called (a
+        cancelled task's worker is killed with its finished runs)."""
         ray = self._ray
         started = self._connect()
         task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False)(run_chunk)

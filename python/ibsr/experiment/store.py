@@ -4,8 +4,9 @@ Every experiment command writes its units here as they finish, and builds its su
 tables, CSV files and figures from here only, so an interrupted and resumed experiment and an
 uninterrupted one produce the same files by construction, and ``ibsr report DIR`` rebuilds
 them without running anything. SQLite (stdlib ``sqlite3``) in WAL mode: the driver is the
-only writer, and each finished chunk of units is committed in one transaction, so a crash or
-Ctrl-C loses at most the units in flight.
+only writer, and each finished chunk of units is committed in one transaction, so a crash
+loses at most the units in flight; on Ctrl-C the runs an interrupted chunk had finished are
+committed too (:mod:`ibsr.experiment.backends`), and only the runs in progress are lost.
 
 Tables (docs/design.md §7.1):
 

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any, TypeVar
 
-from ibsr.experiment.backends import Backend, LocalBackend
+from ibsr.experiment.backends import Backend, LocalBackend, Rows
 from ibsr.experiment.environment import environment_info
 from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.progress import RunProgress
@@ -142,8 +142,9 @@ def run_study(
     progress: IO[str] | None = None,
 ) -> float | None:
     """Run every unit missing from ``store`` on ``backend``, committing each chunk as it
-    finishes, and return the wall time in seconds (``None`` if nothing was missing). The
-    session (command, backend, versions) is recorded in the store."""
+    finishes (and, on Ctrl-C, the finished runs of the chunks it stops), and return the wall
+    time in seconds (``None`` if nothing was missing). The session (command, backend,
+    versions) is recorded in the store."""
     chunks = plan_chunks(store, protocol.n_runs, chunk_runs)
     total = len(store.conditions()) * protocol.n_runs
     t0 = time.perf_counter()
@@ -157,7 +158,12 @@ def run_study(
     try:
         todo = sum(c.count for c in chunks)
         with RunProgress(total, progress, done=total - todo) as bar:
-            for chunk, rows in backend.run(protocol, chunks, bar):
+            # On Ctrl-C the backend hands over the runs the interrupted chunks had finished
+            # (keep): stored too, so a resume runs only the others.
+            def keep(chunk: Chunk, rows: Rows) -> None:
+                store.commit(chunk.condition_id, rows)
+
+            for chunk, rows in backend.run(protocol, chunks, bar, keep):
                 store.commit(chunk.condition_id, rows)
                 bar.describe(chunk.describe())
     finally:
