@@ -3,6 +3,7 @@ at once, integers of any size, values of the wrong type, arrays of the wrong dty
 and copying. Every failure is an ``ibsr.IbsrError`` subclass, never a ``PanicException``
 (a ``BaseException``), an ``OverflowError`` or pyo3's bare ``RuntimeError``."""
 
+import _thread
 import copy
 import pickle
 import threading
@@ -314,6 +315,25 @@ def test_a_cancelled_run_experiment_keeps_the_runs_it_finished():
     with pytest.raises(ibsr.CancelledError) as info:
         ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=3, seed=1, cancel=token)
     assert info.value.finished_runs == []
+
+
+def test_an_interrupted_run_experiment_keeps_the_runs_it_finished():
+    """Ctrl-C (here simulated on the main thread once two runs are counted): the
+    ``KeyboardInterrupt`` carries the finished runs, as ``CancelledError`` does."""
+
+    def progress(finished):
+        if finished == 2:
+            _thread.interrupt_main()
+
+    with pytest.raises(KeyboardInterrupt) as info:
+        ibsr.run_experiment(
+            "maze4x4", "grid", "q-sr", n_runs=8, seed=2, steps=300, threads=1, progress=progress
+        )
+    indices = [i for i, _ in info.value.finished_runs]
+    assert 2 <= len(indices) < 8 and indices == list(range(len(indices)))
+    alone = ibsr.run_experiment("maze4x4", "grid", "q-sr", n_runs=2, seed=2, steps=300)
+    for (_, kept), fresh in zip(info.value.finished_runs[:2], alone, strict=True):
+        np.testing.assert_array_equal(kept["rewards"], fresh["rewards"])
 
 
 def _stopped_within(stop, expected):

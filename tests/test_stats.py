@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import ibsr
 from ibsr import stats
 
 
@@ -115,8 +116,10 @@ def test_summarize_drops_non_finite_values_and_counts_the_rest():
     ],
 )
 def test_bad_input_is_a_clear_value_error(call, message):
-    with pytest.raises(ValueError, match=message):
+    # An ibsr error (issue 11 §7: every error of ibsr), still a ValueError for any caller.
+    with pytest.raises(ibsr.IbsrError, match=message) as info:
         call()
+    assert isinstance(info.value, ValueError)
 
 
 def test_row_quantiles_equal_numpy_quantile():

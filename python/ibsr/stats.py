@@ -20,6 +20,8 @@ from typing import Any, TypedDict, Unpack
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ibsr import _core
+
 __all__ = [
     "DEFAULT_RESAMPLES",
     "BootstrapOptions",
@@ -40,12 +42,16 @@ _CURVE_BLOCK_VALUES = 8_000_000
 
 def _check_confidence(confidence: float) -> None:
     if not (0.0 < confidence < 1.0):
-        raise ValueError(f"confidence must lie strictly between 0 and 1, got {confidence!r}")
+        raise _core.InvalidParameterError(
+            f"invalid parameter `confidence` = {confidence!r}: must lie strictly between 0 and 1"
+        )
 
 
 def _check_resamples(n_resamples: int) -> None:
     if int(n_resamples) < 1:
-        raise ValueError(f"n_resamples must be at least 1, got {n_resamples!r}")
+        raise _core.InvalidParameterError(
+            f"invalid parameter `n_resamples` = {n_resamples!r}: must be at least 1"
+        )
 
 
 def _resample_weights(n: int, n_resamples: int, seed: int) -> NDArray[np.float64]:
@@ -89,7 +95,8 @@ def bootstrap_mean_ci(
     """Percentile bootstrap confidence interval of the mean of a 1-D sample.
 
     Non-finite values are rejected (a NaN would silently poison every resample); filter
-    them out before calling. An empty sample has no interval and raises ``ValueError``.
+    them out before calling. An empty sample has no interval and raises
+    ``ibsr.InvalidParameterError`` (a ``ValueError``).
 
     >>> lo, hi = bootstrap_mean_ci([1.0, 2.0, 3.0, 4.0], seed=1)
     >>> 1.0 <= lo <= 2.5 <= hi <= 4.0
@@ -99,9 +106,9 @@ def bootstrap_mean_ci(
     _check_resamples(n_resamples)
     x = np.asarray(values, dtype=np.float64).ravel()
     if x.size == 0:
-        raise ValueError("cannot bootstrap an empty sample")
+        raise _core.InvalidParameterError("cannot bootstrap an empty sample")
     if not np.all(np.isfinite(x)):
-        raise ValueError("sample contains NaN or infinite values")
+        raise _core.InvalidParameterError("sample contains NaN or infinite values")
     lo, hi = bootstrap_curve_ci(
         x[:, None], confidence=confidence, n_resamples=n_resamples, seed=seed
     )
@@ -129,7 +136,7 @@ def bootstrap_curve_ci(
     _check_resamples(n_resamples)
     c = np.asarray(curves, dtype=np.float64)
     if c.ndim < 1 or c.shape[0] == 0:
-        raise ValueError("curves must have at least one run along axis 0")
+        raise _core.ShapeMismatchError("curves must have at least one run along axis 0")
     tail = c.shape[1:]
     flat = c.reshape(c.shape[0], -1)
     n, width = flat.shape
@@ -161,7 +168,7 @@ def running_mean(values: ArrayLike, axis: int = -1) -> NDArray[np.float64]:
     """
     x = np.asarray(values, dtype=np.float64)
     if x.ndim == 0:
-        raise ValueError("running_mean needs at least one dimension")
+        raise _core.ShapeMismatchError("running_mean needs at least one dimension")
     counts = np.arange(1, x.shape[axis] + 1, dtype=np.float64)
     shape = [1] * x.ndim
     shape[axis] = -1

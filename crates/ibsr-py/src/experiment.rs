@@ -68,7 +68,8 @@ use crate::scene::scene_from_py;
 /// ``"restart"`` or ``"continue"``; the latch closes after more than ``latch_steps``
 /// consecutive steps at the goal: 5 is the reference framework's, 0 the first arrival);
 /// ``n_runs`` is at most 2^20. ``progress(finished)`` is called on the calling thread each
-/// time a run finishes; an exception it raises is re-raised after the runs. Ctrl-C (a signal
+/// time a run finishes; an exception it raises is re-raised after the runs (a
+/// ``KeyboardInterrupt`` or ``SystemExit`` stops them first, as Ctrl-C does). Ctrl-C (a signal
 /// seen within 0.1 s on the main thread) stops the runs at their next step and raises
 /// ``KeyboardInterrupt``; setting ``cancel`` (a ``CancelToken``) stops them likewise and
 /// raises ``CancelledError``. Either way the runs that had finished are not returned but
@@ -221,7 +222,15 @@ pub fn run_experiment<'py>(
                     if let (Some(n), Some(callback), None) = (event, &progress, &callback_error)
                         && let Err(e) = callback.call1(py, (n,))
                     {
-                        callback_error = Some(e);
+                        // A Ctrl-C that lands while the callback runs is raised inside it:
+                        // it (or a SystemExit, anything not an Exception) stops the runs like
+                        // a signal seen here, rather than being kept for after them.
+                        if e.is_instance_of::<pyo3::exceptions::PyException>(py) {
+                            callback_error = Some(e);
+                        } else {
+                            cancel_flag.store(true, Ordering::Relaxed);
+                            interrupt = Some(e);
+                        }
                     }
                 });
             }
