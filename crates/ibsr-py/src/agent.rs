@@ -63,7 +63,7 @@ pub fn build_config(
             format!(
                 "invalid parameter `name_or_config`: expected an agent name (str) or a \
                  complete config (dict), got {}",
-                name_or_config.get_type().name()?
+                crate::convert::type_name(name_or_config)
             ),
         ));
     };
@@ -85,11 +85,7 @@ fn space_of(
             format!(
                 "invalid parameter `space_or_env`: expected a StateSpace, an ibsr environment \
                  or a Task, got {}",
-                space_or_env
-                    .get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
+                crate::convert::type_name(space_or_env)
             ),
         )
     })?;

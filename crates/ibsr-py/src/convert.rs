@@ -29,16 +29,11 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Int {
     type Error = PyErr;
 
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
-        let type_name = || {
-            obj.get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_else(|_| "?".into())
-        };
+        let kind = || type_name(&obj);
         // bool is an int subclass in Python, and NumPy's bool has `__index__`: neither is a
         // count or an index.
-        if obj.is_instance_of::<PyBool>() || type_name() == "bool" {
-            return Ok(Int::NotInt(type_name()));
+        if obj.is_instance_of::<PyBool>() || kind() == "bool" {
+            return Ok(Int::NotInt(kind()));
         }
         match obj.extract::<i128>() {
             Ok(v) => Ok(Int::Value(v)),
@@ -46,7 +41,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Int {
                 let negative = obj.lt(0i32)?;
                 Ok(Int::Value(if negative { i128::MIN } else { i128::MAX }))
             }
-            Err(_) => Ok(Int::NotInt(type_name())),
+            Err(_) => Ok(Int::NotInt(kind())),
         }
     }
 }
@@ -98,8 +93,8 @@ pub trait Scalar: Sized {
     fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self>;
 }
 
-/// The name of `obj`'s type, for messages.
-fn type_name(obj: Borrowed<'_, '_, PyAny>) -> String {
+/// The name of `obj`'s type, for messages ("?" if even that cannot be read).
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type()
         .name()
         .map(|n| n.to_string())
@@ -116,8 +111,8 @@ impl Scalar for f64 {
         use pyo3::types::{PyFloat, PyInt};
         // bool is an int (and numbers.Real) in Python, and NumPy's bool converts: `True` is
         // not a reward or a length.
-        if obj.is_instance_of::<PyBool>() || type_name(obj) == "bool" {
-            return Arg::NotOfType(type_name(obj));
+        if obj.is_instance_of::<PyBool>() || type_name(&obj) == "bool" {
+            return Arg::NotOfType(type_name(&obj));
         }
         let real = obj.is_instance_of::<PyFloat>()
             || obj.is_instance_of::<PyInt>()
@@ -126,7 +121,7 @@ impl Scalar for f64 {
                 .and_then(|real| obj.is_instance(real))
                 .unwrap_or(false);
         if !real {
-            return Arg::NotOfType(type_name(obj));
+            return Arg::NotOfType(type_name(&obj));
         }
         match obj.extract::<f64>() {
             Ok(v) => Arg::Value(v),
@@ -142,7 +137,7 @@ impl Scalar for bool {
     fn convert(obj: Borrowed<'_, '_, PyAny>) -> Arg<Self> {
         // pyo3's conversion takes `bool` and NumPy's bool only (not 0/1, not a str).
         obj.extract::<bool>()
-            .map_or_else(|_| Arg::NotOfType(type_name(obj)), Arg::Value)
+            .map_or_else(|_| Arg::NotOfType(type_name(&obj)), Arg::Value)
     }
 }
 
@@ -155,7 +150,7 @@ impl Scalar for String {
                 Arg::Unrepresentable("a str that is not valid Unicode (a lone surrogate)"),
                 |s| Arg::Value(s.to_owned()),
             ),
-            Err(_) => Arg::NotOfType(type_name(obj)),
+            Err(_) => Arg::NotOfType(type_name(&obj)),
         }
     }
 }
@@ -167,7 +162,7 @@ impl Scalar for std::path::PathBuf {
         // pyo3's conversion calls os.fspath: str and os.PathLike (surrogate-escaped bytes of
         // the file system's encoding included), not bytes.
         obj.extract::<std::path::PathBuf>()
-            .map_or_else(|_| Arg::NotOfType(type_name(obj)), Arg::Value)
+            .map_or_else(|_| Arg::NotOfType(type_name(&obj)), Arg::Value)
     }
 }
 
@@ -222,10 +217,7 @@ pub fn dict<'a, 'py>(
                 Kind::InvalidType,
                 format!(
                     "invalid parameter `{name}`: expected a dict or None, got {}",
-                    v.get_type()
-                        .name()
-                        .map(|n| n.to_string())
-                        .unwrap_or_default()
+                    type_name(v)
                 ),
             )
         }),
@@ -242,11 +234,7 @@ pub fn int_sequence(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<i128>>
             Kind::InvalidType,
             format!(
                 "invalid parameter `{name}`: expected a sequence of integers, got {}",
-                value
-                    .get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
+                type_name(value)
             ),
         )
     };
@@ -283,7 +271,7 @@ pub fn byte_string(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<u8>> {
         Kind::InvalidType,
         format!(
             "invalid parameter `{name}`: expected bytes or bytearray, got {}",
-            value.get_type().name()?
+            type_name(value)
         ),
     ))
 }

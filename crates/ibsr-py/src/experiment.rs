@@ -128,7 +128,7 @@ pub fn run_experiment<'py>(
                 Kind::InvalidType,
                 format!(
                     "invalid parameter `progress`: expected a callable or None, got {}",
-                    p.get_type().name()?
+                    crate::convert::type_name(&p)
                 ),
             ));
         }
@@ -141,10 +141,7 @@ pub fn run_experiment<'py>(
                 Kind::InvalidType,
                 format!(
                     "invalid parameter `cancel`: expected a CancelToken or None, got {}",
-                    c.get_type()
-                        .name()
-                        .map(|n| n.to_string())
-                        .unwrap_or_default()
+                    crate::convert::type_name(c)
                 ),
             )
         })?),

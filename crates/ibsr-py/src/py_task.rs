@@ -77,7 +77,7 @@ impl PyTask {
                 Kind::InvalidType,
                 format!(
                     "invalid parameter `{name}`: expected an ibsr environment or Task, got {}",
-                    value.get_type().name()?
+                    crate::convert::type_name(value)
                 ),
             )),
         }

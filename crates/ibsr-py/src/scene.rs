@@ -390,11 +390,7 @@ pub fn scene_from_py(value: &Bound<'_, PyAny>) -> PyResult<Scene> {
             format!(
                 "invalid parameter `scene`: expected a Scene, a built-in scene name or a path \
                  to a TOML file, got {}",
-                value
-                    .get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
+                crate::convert::type_name(value)
             ),
         )
     })?;

@@ -329,11 +329,7 @@ fn typed_array<'py, T: numpy::Element>(
                     a.dtype().str().map(|s| s.to_string()).unwrap_or_default()
                 )
             }
-            Err(_) => value
-                .get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default(),
+            Err(_) => crate::convert::type_name(value),
         };
         new_err(
             Kind::InvalidType,
