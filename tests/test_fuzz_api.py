@@ -3,12 +3,13 @@ draws NaN, infinities, huge and negative integers, strings (lone surrogates incl
 bytes, bools, None, NumPy scalars, dicts, paths, callables and arrays of every dtype and
 shape for every argument of the constructors, ``Task.*``, ``Scene.*``, ``Agent.*``, the
 learners, the state space, ``boltzmann``, the native ``VecTask``, the single and vector
-Gymnasium envs, ``run_experiment`` and the experiment settings (about 4,000 examples).
-Every argument is drawn from every type, its own among them: whatever it draws, a call
-either succeeds or raises an ``ibsr.IbsrError`` subclass (a value of the wrong type an
-``ibsr.InvalidTypeError``), never a ``PanicException``, an ``OverflowError``, a bare
+Gymnasium envs, ``run_experiment`` and the experiment settings (3,250 examples).
+Every argument of ibsr's own is drawn from every type, its own among them (Gymnasium's
+``reset(seed=)`` only from its own): whatever it draws, a call either succeeds or raises an
+``ibsr.IbsrError`` subclass (which one, for each kind of argument, is
+``test_api_argument_types.py``'s business), never a ``PanicException``, an ``OverflowError``, a bare
 ``TypeError``, ``ValueError``, ``RuntimeError`` or ``UnicodeEncodeError``, and never an
-abort. Derandomised, so a failure reproduces; about 40 s.
+abort. Derandomised, so a failure reproduces; about 25 s.
 """
 
 import dataclasses
