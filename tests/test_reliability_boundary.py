@@ -273,6 +273,10 @@ def test_evaluate_and_run_experiment_bound_their_sizes():
         agent.evaluate(task, episodes=1, steps=0)
     with pytest.raises(ibsr.InvalidParameterError, match=r"`n_runs` = 1000000000.*1048576"):
         ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=10**9, seed=1)
+    # A million worker threads would exhaust the thread limit while the pool starts.
+    assert ibsr._core.LIMITS["threads"] == 4096
+    with pytest.raises(ibsr.InvalidParameterError, match=r"`threads` = 1000000.*at most 4096"):
+        ibsr.run_experiment("maze4x4", "gridworld", "q-sr", n_runs=4, seed=1, threads=10**6)
 
 
 def test_a_set_cancel_token_stops_run_experiment():

@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 __version__: str
-#: The largest sizes the API accepts: runs, episodes, steps, steps_per_run.
+#: The largest sizes the API accepts: runs, episodes, steps, steps_per_run, threads.
 LIMITS: dict[str, int]
 
 class IbsrError(Exception):

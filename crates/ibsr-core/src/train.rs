@@ -25,6 +25,11 @@ pub const MAX_RUNS: usize = 1 << 20;
 /// steps_per_episode` (16 GiB of records at the limit).
 pub const MAX_BATCH_RECORDED_STEPS: usize = 1 << 30;
 
+/// The most worker threads one batch of runs may ask for: each is an OS thread with its own
+/// stack, and a request of millions would exhaust the process's address space or thread
+/// limit while the pool starts (far beyond any machine's cores, so never a real constraint).
+pub const MAX_THREADS: usize = 4096;
+
 /// `Ok(a × b)` if it is at most [`MAX_RECORDED_STEPS`], else [`Error::InvalidParameter`]
 /// naming `name` (the product, as the user spells it) and the limit.
 pub(crate) fn check_recorded_steps(name: &'static str, a: usize, b: usize) -> Result<usize> {
@@ -830,6 +835,13 @@ pub fn run_range_interruptible<E: Env>(
     agent_config.validate()?;
     train_config.validate()?;
     check_batch_size(n_runs, train_config)?;
+    if threads > MAX_THREADS {
+        return Err(Error::invalid(
+            "threads",
+            threads,
+            "must not exceed 4096 worker threads (train::MAX_THREADS)",
+        ));
+    }
     let threads = match threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,

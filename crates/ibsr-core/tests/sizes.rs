@@ -4,8 +4,8 @@
 use ibsr_core::evaluate::{Policy, evaluate};
 use ibsr_core::gridworld::GridWorld;
 use ibsr_core::train::{
-    GoalMode, MAX_BATCH_RECORDED_STEPS, MAX_RECORDED_STEPS, MAX_RUNS, TrainConfig, run_many,
-    run_range_with_progress, train,
+    GoalMode, MAX_BATCH_RECORDED_STEPS, MAX_RECORDED_STEPS, MAX_RUNS, MAX_THREADS, TrainConfig,
+    run_many, run_range_with_progress, train,
 };
 use ibsr_core::{Agent, AgentConfig, Env, Error};
 
@@ -95,6 +95,24 @@ fn small_config() -> TrainConfig {
         measure_time: false,
         ..TrainConfig::paper()
     }
+}
+
+#[test]
+fn the_number_of_threads_is_bounded() {
+    let env = |_| Ok(grid());
+    let agent = AgentConfig::tosl_ibsr();
+    // A million threads would exhaust the thread limit as the pool starts (it is capped at
+    // the number of runs, which may be a million too): refused before the pool exists.
+    let (name, value, expected) =
+        invalid(run_many(4, 1, 1 << 20, env, &agent, &small_config()).unwrap_err());
+    assert_eq!((name, value.as_str()), ("threads", "1048576"));
+    assert!(expected.contains(&MAX_THREADS.to_string()), "{expected}");
+    let (name, value, _) =
+        invalid(run_many(2, 1, MAX_THREADS + 1, env, &agent, &small_config()).unwrap_err());
+    assert_eq!((name, value), ("threads", (MAX_THREADS + 1).to_string()));
+    // At the limit the batch runs (on as many threads as it has runs).
+    let records = run_many(2, 1, MAX_THREADS, env, &agent, &small_config()).unwrap();
+    assert_eq!(records.len(), 2);
 }
 
 #[test]

@@ -152,7 +152,7 @@ pub fn run_experiment<'py>(
     let first_run = bounded_count("first_run", &first_run, (1 << 63) - MAX_RUNS)?;
     let runs = first_run..first_run + n_runs;
     let threads = threads
-        .map(|t| count("threads", &t))
+        .map(|t| bounded_count("threads", &t, ibsr_core::train::MAX_THREADS))
         .transpose()?
         .unwrap_or(0);
     let agent_config = build_config(py, agent, agent_params)?;

@@ -49,5 +49,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     limits.set_item("episodes", MAX_EPISODES)?;
     limits.set_item("steps", MAX_STEPS)?;
     limits.set_item("steps_per_run", MAX_STEPS_PER_RUN)?;
+    limits.set_item("threads", ibsr_core::train::MAX_THREADS)?;
     m.add("LIMITS", limits)
 }

@@ -234,7 +234,7 @@ LIMITS = {
     "episodes": _core.LIMITS["episodes"],
     "steps": _core.LIMITS["steps"],
     "bootstrap": 10**6,
-    "threads": 4096,
+    "threads": _core.LIMITS["threads"],
 }
 #: The most steps one run may record (``episodes * steps``; the native core's limit).
 MAX_STEPS_PER_RUN = _core.LIMITS["steps_per_run"]
