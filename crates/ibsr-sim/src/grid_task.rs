@@ -205,8 +205,8 @@ impl GridTask {
         Self::with_statics(scene, config, &SceneStatics::default())
     }
 
-    /// A grid task in `scene` whose cells and walls come from `statics` (the scene's, shared
-    /// with other tasks in it).
+    /// A grid task in `scene` whose cells, walls and MCL map come from `statics` (the
+    /// scene's, shared with other tasks in it).
     pub(crate) fn with_statics(
         scene: Scene,
         config: GridTaskConfig,
@@ -224,10 +224,9 @@ impl GridTask {
             sizes.extend([sonar_levels.n_levels(); 3]);
         }
         let space = StateSpace::new(sizes)?;
-        let walls = statics.walls(&scene);
         let nav = Navigation::new(
             scene,
-            walls,
+            statics,
             config.physics,
             config.reward,
             config.noise,

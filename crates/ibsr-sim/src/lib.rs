@@ -77,7 +77,7 @@ pub use config::TaskConfig;
 pub use error::{Result, SimError};
 pub use generate::{GenerateOptions, SceneKind, generate};
 pub use grid_task::{GRID_ACTION_NAMES, GoalRegion, GridTask, GridTaskConfig};
-pub use localisation::{Mcl, MclConfig};
+pub use localisation::{Mcl, MclConfig, MclMap};
 pub use nav::{front_groups, heading_sector};
 pub use odometry::{DeadReckoning, OdometryNoise};
 pub use pose::Pose;

@@ -9,6 +9,7 @@ use crate::reward::RewardConfig;
 use crate::robot::{N_SONARS, SONAR_RANGE, WheelSpeeds};
 use crate::scene::Scene;
 use crate::sonar::SonarNoise;
+use crate::statics::SceneStatics;
 use std::sync::Arc;
 
 use crate::world::{PhysicsConfig, Walls, World};
@@ -48,6 +49,13 @@ macro_rules! robot_accessors {
         /// last reset; empty for the `truth` pose source.
         pub fn localisation_errors(&self) -> &[f64] {
             self.nav.localisation_errors()
+        }
+
+        /// The Monte Carlo localisation filter, for the `mcl` pose source (`None` for the
+        /// others): its particles, and its map, which the tasks built from one
+        /// [`TaskSpec`](crate::TaskSpec) share.
+        pub fn mcl(&self) -> Option<&crate::localisation::Mcl> {
+            self.nav.mcl()
         }
 
         /// The goal radius in use (m).
@@ -115,11 +123,11 @@ pub(crate) struct Navigation {
 }
 
 impl Navigation {
-    /// The navigation state in `scene`, whose static colliders are `walls` (built from the
-    /// same scene, possibly shared with other tasks).
+    /// The navigation state in `scene`, whose static colliders and MCL map come from
+    /// `statics` (the scene's, possibly shared with other tasks).
     pub fn new(
         scene: Scene,
-        walls: Arc<Walls>,
+        statics: &SceneStatics,
         physics: PhysicsConfig,
         reward: RewardConfig,
         noise: SonarNoise,
@@ -129,7 +137,8 @@ impl Navigation {
         physics.validate()?;
         reward.validate()?;
         noise.validate()?;
-        let localiser = Localiser::new(&scene, localisation)?;
+        let localiser = Localiser::new(&scene, localisation, statics)?;
+        let walls = statics.walls(&scene);
         let goal_radius = match goal_radius {
             Some(r) => crate::error::check_positive("goal_radius", r)?,
             None => scene.goal().radius,
@@ -287,6 +296,10 @@ impl Navigation {
     /// The localisation errors of the steps since the last reset (empty for `truth`).
     pub fn localisation_errors(&self) -> &[f64] {
         self.localiser.as_ref().map_or(&[], |l| l.errors())
+    }
+
+    pub fn mcl(&self) -> Option<&crate::localisation::Mcl> {
+        self.localiser.as_ref().and_then(|l| l.mcl())
     }
 
     pub fn distance_to_goal(&self, p: [f64; 2]) -> f64 {

@@ -32,6 +32,7 @@ use crate::odometry::{DeadReckoning, OdometryNoise};
 use crate::pose::Pose;
 use crate::robot::N_SONARS;
 use crate::scene::Scene;
+use crate::statics::SceneStatics;
 
 /// The index of the localiser's random stream derived from an episode's seed (the sonar
 /// noise keeps the seed's own stream, so a truth run draws exactly what it drew before).
@@ -103,7 +104,7 @@ fn prefix_field(e: crate::SimError, prefix: &str) -> crate::SimError {
 
 /// The pose estimate of one task's episodes for a pose source other than the truth: dead
 /// reckoning, and the filter when the source is MCL (its map, the scene's colliders, is
-/// rasterised once per task). Fed the true pose and the sensed readings after every step; it
+/// rasterised once per scene and shared by the tasks built in it: [`SceneStatics`]). Fed the true pose and the sensed readings after every step; it
 /// records the localisation error (m, the distance from the estimated to the true position)
 /// of every step since the last reset.
 #[derive(Debug, Clone)]
@@ -117,25 +118,28 @@ pub(crate) struct Localiser {
 }
 
 impl Localiser {
-    /// A localiser for `scene`, or `None` for [`PoseSource::Truth`].
-    pub fn new(scene: &Scene, config: &LocalisationConfig) -> Result<Option<Self>> {
+    /// A localiser for `scene`, or `None` for [`PoseSource::Truth`]; its filter's map comes
+    /// from `statics` (the scene's).
+    pub fn new(
+        scene: &Scene,
+        config: &LocalisationConfig,
+        statics: &SceneStatics,
+    ) -> Result<Option<Self>> {
         config.validate()?;
         let start = scene.start_pose();
         let mut rng = Rng::new(0);
         let mcl = match config.source {
             PoseSource::Truth => return Ok(None),
             PoseSource::Odometry => None,
-            PoseSource::Mcl => Some(Box::new(
-                Mcl::new(
-                    &scene.colliders(),
-                    scene.width(),
-                    scene.height(),
-                    config.mcl,
-                    Some(start),
-                    &mut rng,
-                )
-                .map_err(|e| prefix_field(e, "mcl."))?,
-            )),
+            PoseSource::Mcl => {
+                let map = statics
+                    .mcl_map(scene, &config.mcl)
+                    .map_err(|e| prefix_field(e, "mcl."))?;
+                Some(Box::new(
+                    Mcl::with_map(map, config.mcl, Some(start), &mut rng)
+                        .map_err(|e| prefix_field(e, "mcl."))?,
+                ))
+            }
         };
         Ok(Some(Localiser {
             noise: config.odometry,
@@ -178,6 +182,11 @@ impl Localiser {
         };
         self.errors
             .push((self.estimate.x - truth.x).hypot(self.estimate.y - truth.y));
+    }
+
+    /// The filter, for a pose source of MCL.
+    pub fn mcl(&self) -> Option<&Mcl> {
+        self.mcl.as_deref()
     }
 
     /// The current estimate of the pose.

@@ -256,7 +256,8 @@ impl Env for AnyTask {
 /// object of the task's configuration fields; unknown fields are errors).
 ///
 /// Experiments build one fresh task per run from the same spec, on worker threads. The
-/// scene's static parts (its cells and walls) are built by the first task that needs them
+/// scene's static parts (its cells, its walls and, for the `mcl` pose source, the filter's
+/// map) are built by the first task that needs them
 /// and shared by every later task of the spec and of its clones (docs/design.md §8): each
 /// task is still the one its own constructor (e.g. [`GridTask::new`]) would build.
 #[derive(Debug, Clone)]
@@ -470,6 +471,93 @@ mod tests {
                 },
             };
             assert_eq!(trace(&mut again, 3), trace(&mut fresh, 3), "{kind}");
+        }
+    }
+
+    /// [`trace`] plus every step's estimated pose and localisation error, bit for bit.
+    fn trace_estimates(task: &mut AnyTask, episodes: u64) -> Vec<(u64, [u64; 3], u64)> {
+        let mut out = Vec::new();
+        for episode in 0..episodes {
+            task.reset(episode).unwrap();
+            for k in 0..12 {
+                let t = task
+                    .step((k * 5 + episode as usize) % task.n_actions())
+                    .unwrap();
+                let (estimate, error) = match task {
+                    AnyTask::Grid(g) => (g.estimated_pose(), g.localisation_errors()),
+                    AnyTask::Wheels(w) => (w.estimated_pose(), w.localisation_errors()),
+                    AnyTask::GridWorld { .. } => panic!("no pose source"),
+                };
+                let e = [estimate.x, estimate.y, estimate.theta].map(f64::to_bits);
+                out.push((t.reward.to_bits(), e, error.last().unwrap().to_bits()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn mcl_tasks_of_one_spec_share_the_filter_map_and_behave_as_fresh_tasks() {
+        let scene = Scene::builtin("maze4x4").unwrap();
+        let params = serde_json::json!({
+            "pose_source": "mcl",
+            "odometry": {"alpha": [0.05, 0.05, 0.05, 0.02]},
+            "mcl": {"particles": 200},
+        });
+        for kind in [TaskKind::Grid, TaskKind::Wheels] {
+            let spec = TaskSpec::new(kind, scene.clone(), Some(params.clone()));
+            let first = spec.build().unwrap();
+            let mut again = spec.clone().build().unwrap();
+            let (mut fresh, a, b) = match (&first, &again) {
+                (AnyTask::Grid(a), AnyTask::Grid(b)) => (
+                    AnyTask::Grid(Box::new(
+                        GridTask::new(scene.clone(), crate::GridTaskConfig::from_value(&params).unwrap())
+                            .unwrap(),
+                    )),
+                    a.mcl().unwrap(),
+                    b.mcl().unwrap(),
+                ),
+                (AnyTask::Wheels(a), AnyTask::Wheels(b)) => (
+                    AnyTask::Wheels(Box::new(
+                        WheelsTask::new(
+                            scene.clone(),
+                            crate::WheelsTaskConfig::from_value(&params).unwrap(),
+                        )
+                        .unwrap(),
+                    )),
+                    a.mcl().unwrap(),
+                    b.mcl().unwrap(),
+                ),
+                _ => panic!("{kind}: the spec built two kinds"),
+            };
+            // One map, shared: the tasks hold the same allocation, not equal copies.
+            assert!(std::sync::Arc::ptr_eq(a.map(), b.map()), "{kind}");
+            let own = match &fresh {
+                AnyTask::Grid(g) => std::sync::Arc::clone(g.mcl().unwrap().map()),
+                AnyTask::Wheels(w) => std::sync::Arc::clone(w.mcl().unwrap().map()),
+                AnyTask::GridWorld { .. } => unreachable!(),
+            };
+            assert!(!std::sync::Arc::ptr_eq(a.map(), &own), "{kind}");
+            assert_eq!(**a.map(), *own, "{kind}: the shared map is the one built fresh");
+            // The filter drives the learner's state: a fresh task, with its own map, replays
+            // the shared one bit for bit, estimates and errors included.
+            let shared = trace_estimates(&mut again, 3);
+            assert_eq!(shared, trace_estimates(&mut fresh, 3), "{kind}");
+            assert!(shared.iter().any(|(_, _, e)| f64::from_bits(*e) > 0.0), "{kind}");
+        }
+    }
+
+    #[test]
+    fn a_spec_whose_mcl_map_cannot_be_built_fails_every_build_naming_the_field() {
+        let scene = Scene::builtin("maze4x4").unwrap();
+        let params = serde_json::json!({"pose_source": "mcl", "mcl": {"free_clearance": 50.0}});
+        let spec = TaskSpec::new(TaskKind::Grid, scene, Some(params));
+        for _ in 0..2 {
+            let e = spec.build().unwrap_err();
+            assert!(
+                matches!(&e, BuildError::Sim(SimError::InvalidParameter { name, .. })
+                    if name == "mcl.free_clearance"),
+                "{e}"
+            );
         }
     }
 }

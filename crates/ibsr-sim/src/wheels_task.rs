@@ -155,8 +155,8 @@ impl WheelsTask {
         Self::with_statics(scene, config, &SceneStatics::default())
     }
 
-    /// A wheels task in `scene` whose walls come from `statics` (the scene's, shared with
-    /// other tasks in it).
+    /// A wheels task in `scene` whose walls and MCL map come from `statics` (the scene's,
+    /// shared with other tasks in it).
     pub(crate) fn with_statics(
         scene: Scene,
         config: WheelsTaskConfig,
@@ -173,10 +173,9 @@ impl WheelsTask {
             k,
             k,
         ])?;
-        let walls = statics.walls(&scene);
         let nav = Navigation::new(
             scene,
-            walls,
+            statics,
             config.physics,
             config.reward,
             config.noise,

@@ -1,6 +1,8 @@
 //! Monte Carlo localisation (Thrun, Burgard & Fox, *Probabilistic Robotics*, ch. 8.3;
 //! augmented MCL, table 8.3) with the sonar ring and a likelihood field.
 
+use std::sync::Arc;
+
 use ibsr_core::Rng;
 
 use crate::error::{Result, SimError, check_non_negative, check_positive};
@@ -188,6 +190,111 @@ pub struct Spread {
     pub heading: f64,
 }
 
+/// The part of an [`Mcl`] that depends on the map and not on the particles: the sensor
+/// model's [`LikelihoodField`] over the map's [`DistanceField`], and the free cells that
+/// random particles are drawn from. It is built once per map and configuration
+/// ([`MclMap::new`]) and shared, read-only, by every filter of that map
+/// ([`Mcl::with_map`]): the tasks of an experiment's runs in one scene then rasterise it once
+/// (docs/design.md §8), and each filter is still the one [`Mcl::new`] would build.
+///
+/// ```
+/// use std::sync::Arc;
+/// use ibsr_core::Rng;
+/// use ibsr_sim::{localisation::{Mcl, MclConfig, MclMap}, Scene};
+/// let scene = Scene::builtin("maze4x4")?;
+/// let config = MclConfig::default();
+/// let map = Arc::new(MclMap::new(&scene.colliders(), scene.width(), scene.height(), &config)?);
+/// let start = Some(scene.start_pose());
+/// let a = Mcl::with_map(Arc::clone(&map), config, start, &mut Rng::new(1))?;
+/// let b = Mcl::new(&scene.colliders(), scene.width(), scene.height(), config, start, &mut Rng::new(1))?;
+/// assert!(std::ptr::eq(a.likelihood_field(), map.likelihood_field())); // shared, not copied
+/// assert_eq!(a.particles(), b.particles()); // and the same filter as a fresh one
+/// // A configuration whose map parameters differ cannot use it.
+/// let finer = MclConfig { resolution: 0.02, ..config };
+/// assert!(Mcl::with_map(map, finer, start, &mut Rng::new(1)).is_err());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MclMap {
+    field: LikelihoodField,
+    area: [f64; 2],
+    /// Indices of the distance field's cells whose centres are free (see `free_clearance`).
+    free_cells: Vec<u32>,
+    /// The configuration's parameters the map was built with ([`MapParameters::of`]).
+    parameters: MapParameters,
+}
+
+/// The parameters of an [`MclConfig`] that an [`MclMap`] depends on, compared bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct MapParameters([u64; 6]);
+
+impl MapParameters {
+    fn of(config: &MclConfig) -> Self {
+        MapParameters(
+            [
+                config.resolution,
+                config.max_distance,
+                config.z_hit,
+                config.z_rand,
+                config.sigma_hit,
+                config.free_clearance,
+            ]
+            .map(f64::to_bits),
+        )
+    }
+}
+
+impl MclMap {
+    /// The map of `obstacles` (as from `Scene::colliders()`, boundary walls included) over a
+    /// `width × height` area for filters configured by `config` (its `resolution`,
+    /// `max_distance`, `z_hit`, `z_rand`, `sigma_hit` and `free_clearance`).
+    ///
+    /// Errors: an invalid configuration or area (naming the field), or a map without free
+    /// space at `free_clearance`.
+    pub fn new(obstacles: &[Obstacle], width: f64, height: f64, config: &MclConfig) -> Result<Self> {
+        config.validate()?;
+        let distances = DistanceField::new(
+            obstacles,
+            width,
+            height,
+            config.resolution,
+            config.max_distance,
+        )?;
+        let free_cells = free_cells(&distances, width, height, config.free_clearance);
+        if free_cells.is_empty() {
+            return Err(SimError::invalid(
+                "free_clearance",
+                config.free_clearance,
+                "leaves no free space in the map to sample particles from",
+            ));
+        }
+        let field = LikelihoodField::new(
+            distances,
+            config.z_hit,
+            config.z_rand,
+            config.sigma_hit,
+            SONAR_RANGE,
+        );
+        Ok(MclMap {
+            field,
+            area: [width, height],
+            free_cells,
+            parameters: MapParameters::of(config),
+        })
+    }
+
+    /// The sensor model over the map's raster.
+    pub fn likelihood_field(&self) -> &LikelihoodField {
+        &self.field
+    }
+
+    /// Whether filters configured by `config` can use this map: the parameters it was built
+    /// with are `config`'s, bit for bit.
+    pub fn fits(&self, config: &MclConfig) -> bool {
+        self.parameters == MapParameters::of(config)
+    }
+}
+
 /// Monte Carlo localisation of the robot in a known map from odometry and the 16 sonars.
 ///
 /// Each step: [`Mcl::predict`] moves every particle by a noisy sample of the odometry
@@ -219,10 +326,8 @@ pub struct Spread {
 #[derive(Debug, Clone)]
 pub struct Mcl {
     config: MclConfig,
-    field: LikelihoodField,
-    area: [f64; 2],
-    /// Indices of the distance field's cells whose centres are free (see `free_clearance`).
-    free_cells: Vec<u32>,
+    /// Shared with every other filter of the same map ([`MclMap`]).
+    map: Arc<MclMap>,
     particles: Vec<Pose>,
     /// Normalised weights (sum 1).
     weights: Vec<f64>,
@@ -248,35 +353,34 @@ impl Mcl {
         start: Option<Pose>,
         rng: &mut Rng,
     ) -> Result<Self> {
+        let map = MclMap::new(obstacles, width, height, &config)?;
+        Self::with_map(Arc::new(map), config, start, rng)
+    }
+
+    /// [`Mcl::new`] on a map built before (and shared with other filters): the same filter,
+    /// drawing the same numbers from `rng`, without rasterising the map again.
+    ///
+    /// Errors: an invalid configuration (naming the field), or one that the map was not
+    /// built for ([`MclMap::fits`]; named `mcl map`).
+    pub fn with_map(
+        map: Arc<MclMap>,
+        config: MclConfig,
+        start: Option<Pose>,
+        rng: &mut Rng,
+    ) -> Result<Self> {
         config.validate()?;
-        let distances = DistanceField::new(
-            obstacles,
-            width,
-            height,
-            config.resolution,
-            config.max_distance,
-        )?;
-        let free_cells = free_cells(&distances, width, height, config.free_clearance);
-        if free_cells.is_empty() {
+        if !map.fits(&config) {
             return Err(SimError::invalid(
-                "free_clearance",
-                config.free_clearance,
-                "leaves no free space in the map to sample particles from",
+                "mcl map",
+                "a map of other parameters",
+                "must be built with this configuration's resolution, max_distance, z_hit, \
+                 z_rand, sigma_hit and free_clearance",
             ));
         }
-        let field = LikelihoodField::new(
-            distances,
-            config.z_hit,
-            config.z_rand,
-            config.sigma_hit,
-            SONAR_RANGE,
-        );
         let n = config.particles;
         let mut mcl = Mcl {
             config,
-            field,
-            area: [width, height],
-            free_cells,
+            map,
             particles: Vec::with_capacity(n),
             weights: vec![1.0 / n as f64; n],
             log_likelihood: vec![0.0; n],
@@ -286,6 +390,11 @@ impl Mcl {
         };
         mcl.reset(start, rng);
         Ok(mcl)
+    }
+
+    /// The map this filter shares with the others built on it.
+    pub fn map(&self) -> &Arc<MclMap> {
+        &self.map
     }
 
     /// Re-initialises the particles around `start` or, for `None`, uniformly over the free
@@ -323,7 +432,7 @@ impl Mcl {
 
     /// The sensor model over the map's raster.
     pub fn likelihood_field(&self) -> &LikelihoodField {
-        &self.field
+        &self.map.field
     }
 
     /// The particles' poses.
@@ -355,7 +464,8 @@ impl Mcl {
         // Arc points of the beams in the robot frame, beam by beam, scaled to cell units; NaN
         // readings are treated as missing.
         let arc = self.config.arc_points;
-        let scale = 1.0 / self.field.distances().resolution();
+        let field = &self.map.field;
+        let scale = 1.0 / field.distances().resolution();
         let mut points = [[0.0; 2]; N_SONARS * MAX_ARC_POINTS];
         let mut n_beams = 0;
         for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
@@ -379,14 +489,14 @@ impl Mcl {
         let mut best = f64::NEG_INFINITY;
         for (p, ll) in self.particles.iter().zip(self.log_likelihood.iter_mut()) {
             let (s, c) = p.theta.sin_cos();
-            let [u, v] = self.field.distances().to_cell_units([p.x, p.y]);
+            let [u, v] = field.distances().to_cell_units([p.x, p.y]);
             let mut sum = 0.0f32;
             for beam in points.chunks_exact(arc) {
                 // ln p falls with the distance: the arc point nearest an obstacle is the likeliest.
                 let mut beam_ll = f32::NEG_INFINITY;
                 for e in beam {
                     let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
-                    let ll = self.field.log_likelihood_of_units(eu, ev);
+                    let ll = field.log_likelihood_of_units(eu, ev);
                     // Not f32::max: the table holds no NaN, and its NaN handling costs here.
                     if ll > beam_ll {
                         beam_ll = ll;
@@ -475,13 +585,14 @@ impl Mcl {
     /// A pose uniformly distributed over the free cells (uniform within the cell, any
     /// heading).
     fn random_free_pose(&self, rng: &mut Rng) -> Pose {
-        let distances = self.field.distances();
+        let distances = self.map.field.distances();
         let (nx, _) = distances.shape();
-        let k = self.free_cells[rng.below(self.free_cells.len())] as usize;
+        let free = &self.map.free_cells;
+        let k = free[rng.below(free.len())] as usize;
         let c = distances.cell_centre(k % nx, k / nx);
         let res = distances.resolution();
-        let x = (c[0] + (rng.uniform() - 0.5) * res).clamp(0.0, self.area[0]);
-        let y = (c[1] + (rng.uniform() - 0.5) * res).clamp(0.0, self.area[1]);
+        let x = (c[0] + (rng.uniform() - 0.5) * res).clamp(0.0, self.map.area[0]);
+        let y = (c[1] + (rng.uniform() - 0.5) * res).clamp(0.0, self.map.area[1]);
         let theta = wrap_angle((rng.uniform() - 0.5) * std::f64::consts::TAU);
         Pose::new(x, y, theta)
     }
