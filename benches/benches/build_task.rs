@@ -7,7 +7,12 @@
 //! - `build_task_1000_obstacles`: the same on a 1000 × 1000 m scene with 1000 sticks
 //!   (2000 × 2000 cells; `ibsr_benches::thousand_obstacles`; target ≤ 0.1 s);
 //! - `build_task_office_again` / `build_task_1000_obstacles_again`: every further task of
-//!   the same spec (one per run), which shares the first one's static parts.
+//!   the same spec (one per run), which shares the first one's static parts;
+//! - `build_task_mcl_scatter` / `build_task_mcl_scatter_again`: the same for a grid task
+//!   whose pose source is MCL (500 particles) in a generated 6 × 6 m scatter scene: the first
+//!   task of a spec also builds the filter's map (its likelihood field at 2.5 cm and free
+//!   cells), every further one shares it (before the map was shared, every task paid what
+//!   the first one pays).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -37,6 +42,27 @@ fn build_task(c: &mut Criterion) {
             b.iter(|| black_box(spec.build().unwrap()))
         });
     }
+    let options = ibsr_sim::GenerateOptions {
+        seed: 7,
+        ..Default::default()
+    };
+    let scatter = ibsr_sim::generate(&options).unwrap();
+    let mcl = || {
+        let params = serde_json::json!({"pose_source": "mcl"});
+        TaskSpec::new(TaskKind::Grid, scatter.clone(), Some(params))
+    };
+    g.bench_function("build_task_mcl_scatter", |b| {
+        b.iter_batched(
+            mcl,
+            |spec| black_box(spec.build().unwrap()),
+            criterion::BatchSize::PerIteration,
+        )
+    });
+    let spec = mcl();
+    spec.build().unwrap();
+    g.bench_function("build_task_mcl_scatter_again", |b| {
+        b.iter(|| black_box(spec.build().unwrap()))
+    });
     g.finish();
 }
 

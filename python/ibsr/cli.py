@@ -1,11 +1,12 @@
 """The ``ibsr`` command line: ``ibsr reproduce``, ``ibsr sweep``, ``ibsr claims``,
-``ibsr report``, ``ibsr scenes`` (and ``ibsr scenes generate KIND``), ``ibsr info``.
+``ibsr robustness``, ``ibsr report``, ``ibsr scenes`` (and ``ibsr scenes generate KIND``),
+``ibsr info``.
 
 This module only parses arguments and calls :mod:`ibsr.experiment`. Each subcommand's
 options are generated from one dataclass of documented fields (the style of cleanrl's
-``dqn.py``): ``reproduce``, ``sweep`` and ``claims`` from
-:class:`ibsr.experiment.ReproduceArgs`, :class:`ibsr.experiment.SweepArgs` and
-:class:`ibsr.experiment.ClaimsArgs`, so the help text, the defaults and the Python API
+``dqn.py``): ``reproduce``, ``sweep``, ``claims`` and ``robustness`` from
+:class:`ibsr.experiment.ReproduceArgs`, :class:`ibsr.experiment.SweepArgs`,
+:class:`ibsr.experiment.ClaimsArgs` and :class:`ibsr.experiment.RobustnessArgs`, so the help text, the defaults and the Python API
 (``ibsr.experiment.reproduce(ReproduceArgs(...))``) can never drift apart.
 """
 
@@ -27,7 +28,7 @@ __all__ = ["GenerateSceneArgs", "ScenesArgs", "build_parser", "main"]
 
 # Options given once per value (``--param a=1,2 --param b=3``); the other sequences take
 # their values after one flag (``--scenes a b``).
-_REPEATED = ("param", "set", "task_param")
+_REPEATED = ("param", "set", "task_param", "level")
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
             "claims",
             experiment.ClaimsArgs,
             "test the paper's claims on every reconstruction of its gaps and the controls",
+        ),
+        (
+            "robustness",
+            experiment.RobustnessArgs,
+            "sweep odometry noise, pose source, obstacle density and movers, one at a time",
         ),
         ("scenes", ScenesArgs, "list, print or draw scenes"),
     ):
@@ -214,6 +220,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             experiment.sweep(args, progress=sys.stderr)
         elif ns.command == "claims":
             experiment.run_claims(args, progress=sys.stderr)
+        elif ns.command == "robustness":
+            experiment.robustness(args, progress=sys.stderr)
         elif ns.command == "scenes" and getattr(ns, "scenes_command", None) == "generate":
             _generate_scene(ns.kind, args)
         elif ns.command == "scenes":

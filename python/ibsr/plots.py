@@ -5,7 +5,8 @@ scene with 95 % bootstrap bands (``plot_mean_average_reward``), each learner's p
 curves (``plot_episode_curves``), the final average reward and success rate per episode
 (``plot_episode_summary``, which makes a learner that gets *worse* from one episode to the
 next visible, docs/design.md §6.1), the best run's path over the scene (``plot_trajectories``),
-and for a parameter sweep one sensitivity figure per parameter (``plot_sensitivity``).
+for a parameter sweep one sensitivity figure per parameter (``plot_sensitivity``), and for a
+one-factor-at-a-time study one metric against each of its factors (``plot_factor_effects``).
 
 Every function takes plain NumPy arrays and dictionaries, writes one PNG and returns its path;
 none of them needs the native extension, so they can be reused on saved results.
@@ -29,10 +30,12 @@ from ibsr.atomic import atomic_write
 
 __all__ = [
     "Band",
+    "FactorPanel",
     "SceneGeometry",
     "Wall",
     "plot_episode_curves",
     "plot_episode_summary",
+    "plot_factor_effects",
     "plot_mean_average_reward",
     "plot_sensitivity",
     "plot_trajectories",
@@ -47,6 +50,8 @@ _LEARNER_COLOURS = {
     "q-sr": "tab:red",
     "tosl-qbiassr": "tab:blue",
     "tosl-ibsr": "tab:green",
+    # The control, TOSL-iBSR's heuristic with nothing learned: TOSL-iBSR's hue, greyed.
+    "tosl-ibsr-alpha0": "tab:olive",
 }
 
 
@@ -327,6 +332,65 @@ def plot_sensitivity(
         axes[0][0].legend(loc="best", fontsize="x-small")
     fig.suptitle(title or f"sensitivity to {param}")
     fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+@dataclass(frozen=True)
+class FactorPanel:
+    """One factor of :func:`plot_factor_effects`: its axis label, its levels (in order, as
+    text) and per learner one summary ``{"mean", "ci95"}`` per level (``None`` values are
+    left out of the line)."""
+
+    label: str
+    levels: tuple[str, ...]
+    learners: Mapping[str, Sequence[Mapping[str, Any]]]
+
+
+def plot_factor_effects(
+    panels: Mapping[str, FactorPanel],
+    path: str | Path,
+    *,
+    ylabel: str,
+    title: str,
+    unit_interval: bool = False,
+) -> Path:
+    """One metric against each factor of a one-factor-at-a-time study: one panel per factor
+    (its levels along x, evenly spaced), one line per learner with 95 % CI bars, the panels
+    sharing the y axis so that the factors' effects compare. ``unit_interval`` fixes the y
+    axis to [0, 1] (a rate)."""
+    n = max(1, len(panels))
+    fig, axes = _subplots(
+        1, n, figsize=(3.6 * n + 0.6, 3.8), squeeze=False, layout="constrained"
+    )
+    shared = axes[0][0]
+    for ax, panel in zip(axes[0], panels.values(), strict=False):
+        if ax is not shared:
+            ax.sharey(shared)
+        n_learners = max(1, len(panel.learners))
+        for i, (learner, summaries) in enumerate(panel.learners.items()):
+            x = np.arange(len(summaries)) + (i - (n_learners - 1) / 2) * 0.06
+            m = np.array([_or_nan(s["mean"]) for s in summaries])
+            lo = np.array([_or_nan(s["ci95"][0]) for s in summaries])
+            hi = np.array([_or_nan(s["ci95"][1]) for s in summaries])
+            ax.errorbar(
+                x,
+                m,
+                yerr=[m - lo, hi - m],
+                color=_colour(learner, i),
+                marker="o",
+                ms=4,
+                capsize=3,
+                label=learner,
+            )
+        ax.set_xticks(range(len(panel.levels)), panel.levels)
+        ax.set_xlim(-0.5, len(panel.levels) - 0.5)
+        ax.set_xlabel(panel.label)
+        ax.grid(alpha=0.3)
+    shared.set_ylabel(ylabel)
+    if unit_interval:
+        shared.set_ylim(-0.05, 1.05)
+    shared.legend(loc="best", fontsize="x-small")
+    fig.suptitle(title)
     return _save(fig, Path(path))
 
 

@@ -54,7 +54,12 @@ record), and the two experiments :mod:`~ibsr.experiment.comparison` (``reproduce
 :mod:`~ibsr.experiment.reconstructions`, and ``ibsr claims`` runs them
 (:mod:`~ibsr.experiment.claims_study`, its arguments and result
 :mod:`~ibsr.experiment.claims_settings`; files :mod:`~ibsr.experiment.claim_report`,
-:mod:`~ibsr.experiment.claim_figures`). Figures are :mod:`ibsr.plots`.
+:mod:`~ibsr.experiment.claim_figures`). ``ibsr robustness`` sweeps odometry noise, the pose
+source, obstacle density and moving obstacles one factor at a time
+(:mod:`~ibsr.experiment.robustness`; its factors and levels
+:mod:`~ibsr.experiment.robustness_plan`, its arguments
+:mod:`~ibsr.experiment.robustness_settings`, its files
+:mod:`~ibsr.experiment.robustness_report`). Figures are :mod:`ibsr.plots`.
 
 Beyond one machine: an experiment's units (one seeded run of one condition,
 :mod:`~ibsr.experiment.units`, run by :mod:`~ibsr.experiment.worker`) go into its run store
@@ -91,6 +96,9 @@ from ibsr.experiment.parameter_sweep import SWEEP_METRICS, SweepResult, sweep, w
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.records import RunArrays, episode_columns, episodes_rows, stack_runs
 from ibsr.experiment.report import report
+from ibsr.experiment.robustness import robustness
+from ibsr.experiment.robustness_report import RobustnessResult
+from ibsr.experiment.robustness_settings import RobustnessArgs
 from ibsr.experiment.scenes import (
     check_scenes,
     describe_builtin_scenes,
@@ -132,6 +140,8 @@ __all__ = [
     "Protocol",
     "ReproduceArgs",
     "ReproduceResult",
+    "RobustnessArgs",
+    "RobustnessResult",
     "RunArrays",
     "RunProgress",
     "RunStore",
@@ -162,6 +172,7 @@ __all__ = [
     "plan_chunks",
     "report",
     "reproduce",
+    "robustness",
     "run_claims",
     "run_condition",
     "run_name",

@@ -2,7 +2,9 @@
 
 Each experiment command registers the function that writes its files from a store
 (:func:`register_report`); :func:`report` opens the store of a directory and calls the one
-of the experiment recorded in it. The helpers here are what those functions share: the
+of the experiment recorded in it. A study of several stores (``ibsr robustness``) registers
+instead the file that marks its directory and the function that writes its files from its
+stores (:func:`register_directory_report`). The helpers here are what those functions share: the
 arguments and conditions as stored, and the versions on record.
 """
 
@@ -17,19 +19,21 @@ from ibsr.experiment.condition import ConditionResult
 from ibsr.experiment.metrics import summarize_condition
 from ibsr.experiment.outdir import being_written
 from ibsr.experiment.scenes import scene_label
-from ibsr.experiment.store import RunStore
+from ibsr.experiment.store import STORE_FILE, RunStore
 
 __all__ = [
     "arguments_from_config",
     "done_line",
     "load_conditions",
     "recorded_environment",
+    "register_directory_report",
     "register_report",
     "report",
 ]
 
 _Report = Callable[..., Any]
 _REPORTS: dict[str, _Report] = {}
+_DIRECTORY_REPORTS: dict[str, _Report] = {}
 _Args = TypeVar("_Args")
 
 
@@ -38,13 +42,26 @@ def register_report(experiment: str, write: _Report) -> None:
     _REPORTS[experiment] = write
 
 
+def register_directory_report(marker: str, write: _Report) -> None:
+    """Make ``write(directory, *, figures, stream)`` the report of a directory that holds
+    the file ``marker`` and no run store of its own (a study of several stores)."""
+    _DIRECTORY_REPORTS[marker] = write
+
+
 def report(out: str | Path, *, figures: bool = True, stream: IO[str] | None = None) -> Any:
-    """Rebuild the files of the experiment stored in directory ``out`` from its store, and
+    """Rebuild the files of the experiment stored in directory ``out`` from its store (or,
+    for a study of several stores, from those: :func:`register_directory_report`), and
     return what its report function returns (e.g. a ``ReproduceResult``).
 
     ``FileNotFoundError`` if ``out`` has no store; ``ValueError`` if the store is of an
     unknown experiment or not complete (``--resume`` finishes it).
     """
+    path = Path(out)
+    if not (path / STORE_FILE).exists():
+        for marker, write_directory in _DIRECTORY_REPORTS.items():
+            if (path / marker).is_file():
+                with being_written(path):
+                    return write_directory(path, figures=figures, stream=stream)
     with RunStore.open(Path(out)) as store:
         write = _REPORTS.get(store.experiment)
         if write is None:

@@ -1,0 +1,142 @@
+"""What ``ibsr robustness`` is asked to do (:class:`RobustnessArgs`); the study itself is
+:mod:`ibsr.experiment.robustness`, its factors and levels
+:mod:`ibsr.experiment.robustness_plan`.
+
+:class:`RobustnessArgs` is one frozen dataclass of documented fields, as the arguments of
+``reproduce``, ``sweep`` and ``claims`` are: the command line generates its options from it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import ibsr
+from ibsr.experiment.robustness_plan import FACTORS
+from ibsr.experiment.settings import BACKENDS, LIMITS, MAX_STEPS_PER_RUN, SEED_LIMIT
+
+__all__ = [
+    "DEFAULT_ROBUSTNESS_RUNS",
+    "EXPERIMENT",
+    "ROBUSTNESS_QUICK",
+    "RobustnessArgs",
+    "resolve_robustness_args",
+    "validate_robustness_args",
+]
+
+#: Seeded runs per condition and learner: the default study (40 conditions of 4 learners,
+#: 4 episodes x 1500 steps) then takes about 6 minutes on 2 idle cores (measured; see
+#: docs/robustness.md).
+DEFAULT_ROBUSTNESS_RUNS = 16
+#: What ``--quick`` changes among the options left at their defaults.
+ROBUSTNESS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
+#: The run store experiment name of a robustness study's stores.
+EXPERIMENT = "robustness"
+
+
+def _help(text: str, **more: object) -> dict[str, object]:
+    return {"help": text, **more}
+
+
+@dataclass(frozen=True)
+class RobustnessArgs:
+    """Sweep odometry noise, pose source, obstacle density and moving obstacles one factor
+    at a time around a base condition, for Q-SR, TOSL-QBIASSR, TOSL-iBSR and the alpha = 0
+    control, and write robustness.json, robustness.md, robustness.csv and one figure per
+    metric against every factor."""
+
+    seed: int = field(default=1, metadata=_help("base seed; run i uses a seed derived from it"))
+    runs: int | None = field(
+        default=None,
+        metadata=_help(
+            f"seeded runs per condition and learner (default {DEFAULT_ROBUSTNESS_RUNS}; "
+            f"--quick: {ROBUSTNESS_QUICK['runs']})"
+        ),
+    )
+    episodes: int = field(default=4, metadata=_help("episodes per run (Q carries over)"))
+    steps: int = field(default=1500, metadata=_help("steps per episode"))
+    quick: bool = field(
+        default=False,
+        metadata=_help(
+            f"a run of under a minute: {ROBUSTNESS_QUICK['runs']} runs of "
+            f"{ROBUSTNESS_QUICK['episodes']} episodes x {ROBUSTNESS_QUICK['steps']} steps"
+        ),
+    )
+    factors: tuple[str, ...] = field(
+        default=tuple(FACTORS),
+        metadata=_help("the factors to sweep", metavar="FACTOR"),
+    )
+    level: tuple[str, ...] = field(
+        default=(),
+        metadata=_help(
+            "sweep only these levels of a factor, FACTOR=L1,L2,... (e.g. --level "
+            "pose_source=truth,mcl); repeatable",
+            metavar="FACTOR=L1,L2,...",
+        ),
+    )
+    out: str | None = field(
+        default=None,
+        metadata=_help("output directory (default runs/robustness__<seed>); resumed if it exists"),
+    )
+    overwrite: bool = field(
+        default=False,
+        metadata=_help("replace the contents of a non-empty --out directory as a whole"),
+    )
+    threads: int | None = field(default=None, metadata=_help("worker threads (default: all)"))
+    bootstrap: int = field(default=4000, metadata=_help("bootstrap resamples per interval"))
+    no_figures: bool = field(default=False, metadata=_help("write no PNG figures"))
+    backend: str = field(
+        default="local", metadata=_help("local threads or a Ray cluster", choices=BACKENDS)
+    )
+    ray_address: str | None = field(
+        default=None, metadata=_help("the Ray cluster to run on", metavar="ADDR")
+    )
+    chunk_runs: int = field(default=4, metadata=_help("runs per task of the backend"))
+
+
+def resolve_robustness_args(args: RobustnessArgs) -> RobustnessArgs:
+    """``args`` with ``quick`` applied to the options still at their defaults and the
+    default number of runs filled in."""
+    if args.quick:
+        defaults = {f.name: f.default for f in dataclasses.fields(RobustnessArgs)}
+        changes: dict[str, Any] = {
+            k: v for k, v in ROBUSTNESS_QUICK.items() if getattr(args, k) == defaults[k]
+        }
+        args = dataclasses.replace(args, **changes)
+    if args.runs is None:
+        args = dataclasses.replace(args, runs=DEFAULT_ROBUSTNESS_RUNS)
+    return args
+
+
+def validate_robustness_args(args: RobustnessArgs) -> None:
+    """Raise ``ibsr.InvalidParameterError`` naming a count below 1 or above its limit,
+    ``ibsr.InvalidTypeError`` for a count or seed that is not an integer, and
+    ``ibsr.ConfigError`` for a seed outside ``[0, 2**64)`` or an unknown backend (the factors
+    and levels are checked by :func:`ibsr.experiment.robustness_plan.plan`)."""
+    if isinstance(args.seed, bool) or not isinstance(args.seed, int):
+        raise ibsr.InvalidTypeError(f"--seed must be an integer, got {args.seed!r}")
+    if not 0 <= args.seed < SEED_LIMIT:
+        raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
+    for name in ("runs", "episodes", "steps", "bootstrap", "chunk_runs", "threads"):
+        value = getattr(args, name)
+        if value is None and name == "threads":
+            continue
+        option = name.replace("_", "-")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ibsr.InvalidTypeError(f"--{option} must be an integer, got {value!r}")
+        if value < 1:
+            raise ibsr.InvalidParameterError(f"--{option} must be at least 1, got {value}")
+        if value > LIMITS[name]:
+            raise ibsr.InvalidParameterError(
+                f"--{option} must be at most {LIMITS[name]}, got {value}"
+            )
+    if args.episodes * args.steps > MAX_STEPS_PER_RUN:
+        raise ibsr.InvalidParameterError(
+            f"--episodes x --steps = {args.episodes} x {args.steps}: a run's records must "
+            f"hold at most {MAX_STEPS_PER_RUN} steps"
+        )
+    if args.backend not in BACKENDS:
+        raise ibsr.ConfigError(
+            f"unknown backend {args.backend!r}; the backends are {', '.join(BACKENDS)}"
+        )
