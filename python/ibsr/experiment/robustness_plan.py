@@ -286,6 +286,8 @@ def plan(
         raise ibsr.ConfigError("--factors needs at least one factor")
     if len(set(names)) != len(names):
         raise ibsr.ConfigError(f"--factors lists a factor twice: {' '.join(names)}")
+    for name in names:
+        _factor(name)
     chosen = dict(levels or {})
     for name in chosen:
         _factor(name)
