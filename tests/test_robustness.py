@@ -249,9 +249,7 @@ def test_same_seed_same_results_bit_for_bit_and_another_seed_differs(study, tmp_
 def test_a_second_run_on_the_directory_resumes_and_runs_nothing(study):
     out, _ = study
     before = _results(out)
-    units = {
-        d.name: RunStore.open(d).count_units() for d in (out / "stores").iterdir()
-    }
+    units = {d.name: RunStore.open(d).count_units() for d in (out / "stores").iterdir()}
     experiment.robustness(tiny(out, no_figures=True), stream=io.StringIO())
     assert _results(out) == before
     for d in (out / "stores").iterdir():
@@ -312,7 +310,7 @@ def _count(db_path: Path) -> int:
 
 def test_resuming_with_other_options_names_what_differs(study):
     out, _ = study
-    with pytest.raises(experiment.ConfigMismatchError, match="arguments.episodes"):
+    with pytest.raises(experiment.ConfigMismatchError, match=r"arguments\.episodes"):
         experiment.robustness(tiny(out, episodes=3), stream=io.StringIO())
 
 

@@ -6,8 +6,9 @@ This module only parses arguments and calls :mod:`ibsr.experiment`. Each subcomm
 options are generated from one dataclass of documented fields (the style of cleanrl's
 ``dqn.py``): ``reproduce``, ``sweep``, ``claims`` and ``robustness`` from
 :class:`ibsr.experiment.ReproduceArgs`, :class:`ibsr.experiment.SweepArgs`,
-:class:`ibsr.experiment.ClaimsArgs` and :class:`ibsr.experiment.RobustnessArgs`, so the help text, the defaults and the Python API
-(``ibsr.experiment.reproduce(ReproduceArgs(...))``) can never drift apart.
+:class:`ibsr.experiment.ClaimsArgs` and :class:`ibsr.experiment.RobustnessArgs`, so the
+help text, the defaults and the Python API (``ibsr.experiment.reproduce(ReproduceArgs(...))``)
+can never drift apart.
 """
 
 from __future__ import annotations

@@ -359,9 +359,7 @@ def plot_factor_effects(
     sharing the y axis so that the factors' effects compare. ``unit_interval`` fixes the y
     axis to [0, 1] (a rate)."""
     n = max(1, len(panels))
-    fig, axes = _subplots(
-        1, n, figsize=(3.6 * n + 0.6, 3.8), squeeze=False, layout="constrained"
-    )
+    fig, axes = _subplots(1, n, figsize=(3.6 * n + 0.6, 3.8), squeeze=False, layout="constrained")
     shared = axes[0][0]
     for ax, panel in zip(axes[0], panels.values(), strict=False):
         if ax is not shared:

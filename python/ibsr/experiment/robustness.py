@@ -90,9 +90,7 @@ def study_config(args: RobustnessArgs, planned: Sequence[PlannedLevel]) -> dict[
         "base": BASE.describe(),
         "movers": {"levels": list(MOVERS_LEVELS), "run": list(MOVERS_RUN)},
         "learners": {lr: learner_config(lr) for lr in LEARNERS},
-        "plan": [
-            {"factor": p.factor, "level": p.level, "point": p.point.name} for p in planned
-        ],
+        "plan": [{"factor": p.factor, "level": p.level, "point": p.point.name} for p in planned],
         "factors": {
             name: {
                 "label": FACTORS[name].label,

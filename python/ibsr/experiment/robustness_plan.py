@@ -50,11 +50,11 @@ __all__ = [
 #: TOSL-iBSR's result under each condition is the heuristic's alone.
 LEARNERS = (*PAPER_LEARNERS, "tosl-ibsr-alpha0")
 
-#: Levels of the odometry noise: every α of the odometry motion model (``odometry.alpha``,
+#: Levels of the odometry noise: every alpha of the odometry motion model (``odometry.alpha``,
 #: all four equal), with the learner's pose from dead reckoning (``pose_source =
-#: odometry``). α is a variance per squared motion: a level's noise has a standard
-#: deviation of √α of each motion, 0 %, 3 %, 7 %, 14 % and 22 %. α = 0 is dead reckoning
-#: without noise (a check: its localisation error is that of integration alone).
+#: odometry``). alpha is a variance per squared motion: a level's noise has a standard
+#: deviation of sqrt(alpha) of each motion, 0 %, 3 %, 7 %, 14 % and 22 %. alpha = 0 is dead
+#: reckoning without noise (a check: its localisation error is that of integration alone).
 ALPHA_LEVELS = (0.0, 0.001, 0.005, 0.02, 0.05)
 #: The pose sources compared at the odometry noise :data:`MCL_ALPHA`.
 POSE_SOURCES = ("truth", "odometry", "mcl")
@@ -83,7 +83,7 @@ SCENE_SEED = 7
 @dataclass(frozen=True)
 class Point:
     """One condition of the sweep (every learner runs it): the pose source, the odometry's
-    α (all four), and the generated scene's density and number of movers."""
+    alpha (all four), and the generated scene's density and number of movers."""
 
     pose_source: str
     alpha: float
@@ -172,18 +172,16 @@ FACTORS: dict[str, Factor] = {
         Factor(
             "odometry_noise",
             ALPHA_LEVELS,
-            "odometry α (pose from dead reckoning)",
-            "every α of the odometry motion model, the learner's pose from dead reckoning",
+            "odometry alpha (pose from dead reckoning)",
+            "every alpha of the odometry motion model, the learner's pose from dead reckoning",
             lambda a: _replace(pose_source="odometry", alpha=float(a)),
         ),
         Factor(
             "pose_source",
             POSE_SOURCES,
-            f"pose source (odometry α = {MCL_ALPHA:g})",
-            f"where the learner's pose comes from, at odometry α = {MCL_ALPHA:g}",
-            lambda s: _replace(
-                pose_source=s, alpha=0.0 if s == "truth" else MCL_ALPHA
-            ),
+            f"pose source (odometry alpha = {MCL_ALPHA:g})",
+            f"where the learner's pose comes from, at odometry alpha = {MCL_ALPHA:g}",
+            lambda s: _replace(pose_source=s, alpha=0.0 if s == "truth" else MCL_ALPHA),
         ),
         Factor(
             "density",
@@ -241,9 +239,7 @@ def parse_levels(specs: Sequence[str]) -> dict[str, tuple[Any, ...]]:
 
 def _factor(name: str) -> Factor:
     if name not in FACTORS:
-        raise ibsr.ConfigError(
-            f"unknown factor {name!r}; the factors are {', '.join(FACTORS)}"
-        )
+        raise ibsr.ConfigError(f"unknown factor {name!r}; the factors are {', '.join(FACTORS)}")
     return FACTORS[name]
 
 

@@ -17,7 +17,7 @@ bootstrap interval (:func:`ibsr.stats.summarize`):
 
 and, per point, TOSL-iBSR's advantage in success rate, paired by run (run ``i`` of every
 learner uses the same seeds): over the better of Q-SR and TOSL-QBIASSR at that point, and
-over the α = 0 control (the heuristic with nothing learned).
+over the alpha = 0 control (the heuristic with nothing learned).
 
 ``robustness.json`` holds every number (:func:`robustness_document`), ``robustness.csv`` the
 same tidy (one row per factor, level, learner and metric), ``robustness.md`` the tables, and
@@ -64,7 +64,7 @@ METRICS = {
     "localisation_error": ("localisation error (m)", 2),
 }
 #: TOSL-iBSR's paired advantages in success rate: over the better baseline, and over the
-#: α = 0 control.
+#: alpha = 0 control.
 ADVANTAGES = {
     "over_best_baseline": ("tosl-ibsr", ("q-sr", "tosl-qbiassr")),
     "over_alpha0": ("tosl-ibsr", ("tosl-ibsr-alpha0",)),
@@ -148,9 +148,7 @@ def robustness_document(
             "advantage": {k: _advantage(learners, k, seed, n) for k in ADVANTAGES},
         }
     return {
-        "settings": {
-            k: a[k] for k in ("seed", "runs", "episodes", "steps", "bootstrap")
-        }
+        "settings": {k: a[k] for k in ("seed", "runs", "episodes", "steps", "bootstrap")}
         | {"task": config["task"], "goal_mode": "latch", "latch_steps": 5},
         "base": config["base"],
         "movers": config["movers"],
@@ -171,9 +169,7 @@ def _csv_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     for factor, info in doc["factors"].items():
         for level, name in zip(info["levels"], info["points"], strict=True):
             point = doc["points"][name]
-            entries = [
-                (lr, m, s) for lr, ms in point["learners"].items() for m, s in ms.items()
-            ]
+            entries = [(lr, m, s) for lr, ms in point["learners"].items() for m, s in ms.items()]
             entries += [
                 ("tosl-ibsr", f"success_rate_advantage_{k}", s)
                 for k, s in point["advantage"].items()
@@ -229,7 +225,7 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
             "",
         ]
     n_runs = int(st["runs"])
-    for factor, info in doc["factors"].items():
+    for info in doc["factors"].values():
         lines += [f"## {info['label']}", "", f"{info['note']}.", ""]
         rows = []
         for level, name in zip(info["levels"], info["points"], strict=True):
@@ -248,7 +244,7 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
         "## TOSL-iBSR's advantage in success rate",
         "",
         "Paired by run: TOSL-iBSR's success rate minus that of the better baseline (by mean) "
-        "of Q-SR and TOSL-QBIASSR at the same condition, and minus that of the α = 0 "
+        "of Q-SR and TOSL-QBIASSR at the same condition, and minus that of the alpha = 0 "
         "control (the heuristic with nothing learned). An interval above 0 is an advantage "
         "that holds at that condition; one that straddles 0 is none the runs can show.",
         "",
@@ -267,7 +263,8 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
                     "—" if ctrl is None else format_ci(ctrl, digits=2),
                 ]
             )
-    lines += _table(["factor", "level", "over the better baseline", "over the α = 0 control"], rows)
+    head = ["factor", "level", "over the better baseline", "over the alpha = 0 control"]
+    lines += _table(head, rows)
     return "\n".join(lines) + "\n"
 
 
