@@ -171,8 +171,24 @@ def test_the_metrics_are_those_of_the_stored_episodes_within_their_bounds(study)
                 errors = np.mean([np.mean(r["localisation_error"]) for r in runs])
                 assert m["localisation_error"]["mean"] == pytest.approx(errors, abs=1e-12)
                 assert m["localisation_error"]["mean"] > 0.0
-        adv = doc["points"][name]["advantage"]["over_alpha0"]
-        assert -1.0 <= adv["ci95"][0] <= adv["mean"] <= adv["ci95"][1] <= 1.0
+        # The advantages, run by run from the same stored episodes.
+        rate = {lr: np.array([np.mean(r["reached_goal"]) for r in stored[lr]]) for lr in stored}
+        adv = doc["points"][name]["advantage"]
+        control = adv["over_alpha0"]["success_rate"]
+        assert control["against"] == "tosl-ibsr-alpha0"
+        expected = np.mean(rate["tosl-ibsr"] - rate["tosl-ibsr-alpha0"])
+        assert control["mean"] == pytest.approx(expected, abs=1e-12)
+        assert -1.0 <= control["ci95"][0] <= control["mean"] <= control["ci95"][1] <= 1.0
+        best = max(("q-sr", "tosl-qbiassr"), key=lambda lr: rate[lr].mean())
+        if rate["q-sr"].mean() != rate["tosl-qbiassr"].mean():
+            assert adv["over_best_baseline"]["success_rate"]["against"] == best
+        worse = adv["over_best_baseline"]["success_rate"]["against"]
+        expected = np.mean(rate["tosl-ibsr"] - rate[worse])
+        assert adv["over_best_baseline"]["success_rate"]["mean"] == pytest.approx(expected)
+        # Collisions: positive when TOSL-iBSR collides less.
+        hits = {lr: np.array([np.mean(r["collisions"]) for r in stored[lr]]) for lr in stored}
+        expected = np.mean(hits["tosl-ibsr-alpha0"] - hits["tosl-ibsr"])
+        assert adv["over_alpha0"]["collisions"]["mean"] == pytest.approx(expected, abs=1e-12)
 
 
 def test_the_stored_runs_are_the_native_cores_runs_of_the_points_configuration(study):
@@ -203,8 +219,8 @@ def test_the_csv_holds_every_metric_of_every_level_and_learner(study):
     assert lines[0] == "factor,level,point,learner,metric,mean,ci95_lo,ci95_hi,n"
     rows = [line.split(",") for line in lines[1:]]
     # 3 levels (2 of pose_source, 1 of density) x 4 learners x 3 metrics, the localisation
-    # error of the MCL level's 4 learners, and 2 advantages per level.
-    assert len(rows) == 3 * 4 * 3 + 4 + 3 * 2
+    # error of the MCL level's 4 learners, and 2 advantages of 3 metrics per level.
+    assert len(rows) == 3 * 4 * 3 + 4 + 3 * 2 * 3
     assert {r[0] for r in rows} == {"pose_source", "density"}
     text = (out / "robustness.md").read_text()
     for learner in LEARNERS:

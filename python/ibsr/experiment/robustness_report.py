@@ -15,9 +15,12 @@ bootstrap interval (:func:`ibsr.stats.summarize`):
     The mean distance (m) from the estimated to the true position per simulated step, for a
     point whose pose is estimated (absent for the truth).
 
-and, per point, TOSL-iBSR's advantage in success rate, paired by run (run ``i`` of every
-learner uses the same seeds): over the better of Q-SR and TOSL-QBIASSR at that point, and
-over the alpha = 0 control (the heuristic with nothing learned).
+and, per point, TOSL-iBSR's advantage in success rate, first-goal step and collisions,
+paired by run (run ``i`` of every learner uses the same seeds; positive: TOSL-iBSR is better,
+i.e. succeeds more, reaches the goal sooner, collides less): over the better of Q-SR and
+TOSL-QBIASSR at that point (by the metric's mean), and over the alpha = 0 control (the
+heuristic with nothing learned). A first-goal step difference uses the runs in which both
+learners reached the goal.
 
 ``robustness.json`` holds every number (:func:`robustness_document`), ``robustness.csv`` the
 same tidy (one row per factor, level, learner and metric), ``robustness.md`` the tables, and
@@ -45,6 +48,8 @@ from ibsr.experiment.writers import write_csv, write_json, write_text
 
 __all__ = [
     "ADVANTAGES",
+    "ADVANTAGE_LEARNER",
+    "ADVANTAGE_METRICS",
     "CSV_COLUMNS",
     "METRICS",
     "STUDY_FILE",
@@ -63,12 +68,15 @@ METRICS = {
     "collisions": ("collisions / episode", 1),
     "localisation_error": ("localisation error (m)", 2),
 }
-#: TOSL-iBSR's paired advantages in success rate: over the better baseline, and over the
-#: alpha = 0 control.
+#: The metrics of TOSL-iBSR's paired advantages, and whether more is better.
+ADVANTAGE_METRICS = {"success_rate": True, "first_goal_step": False, "collisions": False}
+#: TOSL-iBSR's paired advantages: over the better baseline, and over the alpha = 0 control.
 ADVANTAGES = {
-    "over_best_baseline": ("tosl-ibsr", ("q-sr", "tosl-qbiassr")),
-    "over_alpha0": ("tosl-ibsr", ("tosl-ibsr-alpha0",)),
+    "over_best_baseline": ("q-sr", "tosl-qbiassr"),
+    "over_alpha0": ("tosl-ibsr-alpha0",),
 }
+#: The learner whose advantages they are.
+ADVANTAGE_LEARNER = "tosl-ibsr"
 #: The columns of ``robustness.csv``.
 CSV_COLUMNS = (
     "factor",
@@ -82,7 +90,12 @@ CSV_COLUMNS = (
     "n",
 )
 # Fixed bootstrap seed offsets per metric: adding a metric never changes another's interval.
-_OFFSETS = {name: k for k, name in enumerate([*METRICS, *ADVANTAGES], start=1)}
+_OFFSETS = {
+    name: k
+    for k, name in enumerate(
+        [*METRICS, *(f"{m}_{a}" for a in ADVANTAGES for m in ADVANTAGE_METRICS)], start=1
+    )
+}
 
 
 @dataclass
@@ -119,17 +132,27 @@ def _summaries(arrays: RunArrays, seed: int, n: int) -> dict[str, Any]:
 def _advantage(
     learners: Mapping[str, RunArrays], name: str, seed: int, n: int
 ) -> dict[str, Any] | None:
-    """TOSL-iBSR's minus the better (by mean) of the others' success rate, run by run."""
-    learner, others = ADVANTAGES[name]
-    if learner not in learners or not all(o in learners for o in others):
+    """TOSL-iBSR's advantage over the best of ``ADVANTAGES[name]`` in each of
+    :data:`ADVANTAGE_METRICS`, run by run: ``{metric: {"against", "mean", "ci95", "n"}}``."""
+    others = ADVANTAGES[name]
+    if ADVANTAGE_LEARNER not in learners or not all(o in learners for o in others):
         return None
-    rate: dict[str, NDArray[np.float64]] = {
-        lr: per_run_metrics(learners[lr])["success_rate"] for lr in (learner, *others)
-    }
-    # The better baseline by its mean; the first listed on ties.
-    best = max(others, key=lambda o: (float(rate[o].mean()), -others.index(o)))
-    summary = stats.summarize(rate[learner] - rate[best], seed=seed + _OFFSETS[name], n_resamples=n)
-    return {"against": best, **summary}
+    runs = {lr: per_run_metrics(learners[lr]) for lr in (ADVANTAGE_LEARNER, *others)}
+    out: dict[str, Any] = {}
+    for metric, more_is_better in ADVANTAGE_METRICS.items():
+        sign = 1.0 if more_is_better else -1.0
+
+        def score(o: str, metric: str = metric, sign: float = sign) -> float:
+            values = runs[o][metric]
+            finite = values[np.isfinite(values)]
+            return sign * float(finite.mean()) if finite.size else -np.inf
+
+        # The better baseline by the metric's mean; the first listed on ties.
+        best = max(others, key=lambda o: (score(o), -others.index(o)))
+        diff: NDArray[np.float64] = sign * (runs[ADVANTAGE_LEARNER][metric] - runs[best][metric])
+        summary = stats.summarize(diff, seed=seed + _OFFSETS[f"{metric}_{name}"], n_resamples=n)
+        out[metric] = {"against": best, **summary}
+    return out
 
 
 def robustness_document(
@@ -171,9 +194,10 @@ def _csv_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
             point = doc["points"][name]
             entries = [(lr, m, s) for lr, ms in point["learners"].items() for m, s in ms.items()]
             entries += [
-                ("tosl-ibsr", f"success_rate_advantage_{k}", s)
-                for k, s in point["advantage"].items()
-                if s is not None
+                (ADVANTAGE_LEARNER, f"{m}_advantage_{k}", s)
+                for k, by_metric in point["advantage"].items()
+                if by_metric is not None
+                for m, s in by_metric.items()
             ]
             for lr, metric, s in entries:
                 lo, hi = s["ci95"]
@@ -241,30 +265,39 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
         lines += _table(["level", "learner", *(label for label, _ in METRICS.values())], rows)
         lines.append("")
     lines += [
-        "## TOSL-iBSR's advantage in success rate",
+        "## TOSL-iBSR's advantage",
         "",
-        "Paired by run: TOSL-iBSR's success rate minus that of the better baseline (by mean) "
-        "of Q-SR and TOSL-QBIASSR at the same condition, and minus that of the alpha = 0 "
-        "control (the heuristic with nothing learned). An interval above 0 is an advantage "
-        "that holds at that condition; one that straddles 0 is none the runs can show.",
+        "Paired by run, positive where TOSL-iBSR is better: its success rate minus the "
+        "other's, the other's first-goal step minus its own (over the runs in which both "
+        "reached the goal), the other's collisions per episode minus its own. The other is "
+        "the better (by that metric's mean) of Q-SR and TOSL-QBIASSR at the same condition, "
+        "or the alpha = 0 control (the heuristic with nothing learned). An interval above 0 "
+        "is an advantage that holds at that condition; one that straddles 0 is none the runs "
+        "can show.",
         "",
     ]
-    rows = []
-    for factor, info in doc["factors"].items():
-        for level, name in zip(info["levels"], info["points"], strict=True):
-            adv = doc["points"][name]["advantage"]
-            best = adv["over_best_baseline"]
-            ctrl = adv["over_alpha0"]
-            rows.append(
-                [
-                    factor,
-                    str(level),
-                    "—" if best is None else f"{format_ci(best, digits=2)} vs {best['against']}",
-                    "—" if ctrl is None else format_ci(ctrl, digits=2),
-                ]
-            )
-    head = ["factor", "level", "over the better baseline", "over the alpha = 0 control"]
-    lines += _table(head, rows)
+    for name, title in (
+        ("over_best_baseline", "Over the better baseline"),
+        ("over_alpha0", "Over the alpha = 0 control"),
+    ):
+        rows = []
+        for factor, info in doc["factors"].items():
+            for level, point in zip(info["levels"], info["points"], strict=True):
+                adv = doc["points"][point]["advantage"][name]
+                cells = []
+                for m in ADVANTAGE_METRICS:
+                    if adv is None:
+                        cells.append("—")
+                        continue
+                    cell = format_ci(adv[m], digits=METRICS[m][1])
+                    if name == "over_best_baseline" and adv[m]["mean"] is not None:
+                        cell += f" vs {adv[m]['against']}"
+                    if m == "first_goal_step":
+                        cell += _runs_used(adv[m], n_runs)
+                    cells.append(cell)
+                rows.append([factor, str(level), *cells])
+        head = ["factor", "level", *(METRICS[m][0] for m in ADVANTAGE_METRICS)]
+        lines += [f"### {title}", "", *_table(head, rows), ""]
     return "\n".join(lines) + "\n"
 
 

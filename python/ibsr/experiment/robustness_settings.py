@@ -28,7 +28,7 @@ __all__ = [
 #: Seeded runs per condition and learner: the default study (40 conditions of 4 learners,
 #: 4 episodes x 1500 steps) then takes about 6 minutes on 2 idle cores (measured; see
 #: docs/robustness.md).
-DEFAULT_ROBUSTNESS_RUNS = 16
+DEFAULT_ROBUSTNESS_RUNS = 32
 #: What ``--quick`` changes among the options left at their defaults.
 ROBUSTNESS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
 #: The run store experiment name of a robustness study's stores.
