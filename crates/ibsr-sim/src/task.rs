@@ -510,8 +510,11 @@ mod tests {
             let (mut fresh, a, b) = match (&first, &again) {
                 (AnyTask::Grid(a), AnyTask::Grid(b)) => (
                     AnyTask::Grid(Box::new(
-                        GridTask::new(scene.clone(), crate::GridTaskConfig::from_value(&params).unwrap())
-                            .unwrap(),
+                        GridTask::new(
+                            scene.clone(),
+                            crate::GridTaskConfig::from_value(&params).unwrap(),
+                        )
+                        .unwrap(),
                     )),
                     a.mcl().unwrap(),
                     b.mcl().unwrap(),
@@ -537,12 +540,19 @@ mod tests {
                 AnyTask::GridWorld { .. } => unreachable!(),
             };
             assert!(!std::sync::Arc::ptr_eq(a.map(), &own), "{kind}");
-            assert_eq!(**a.map(), *own, "{kind}: the shared map is the one built fresh");
+            assert_eq!(
+                **a.map(),
+                *own,
+                "{kind}: the shared map is the one built fresh"
+            );
             // The filter drives the learner's state: a fresh task, with its own map, replays
             // the shared one bit for bit, estimates and errors included.
             let shared = trace_estimates(&mut again, 3);
             assert_eq!(shared, trace_estimates(&mut fresh, 3), "{kind}");
-            assert!(shared.iter().any(|(_, _, e)| f64::from_bits(*e) > 0.0), "{kind}");
+            assert!(
+                shared.iter().any(|(_, _, e)| f64::from_bits(*e) > 0.0),
+                "{kind}"
+            );
         }
     }
 

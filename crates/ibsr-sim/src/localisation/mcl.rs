@@ -251,7 +251,12 @@ impl MclMap {
     ///
     /// Errors: an invalid configuration or area (naming the field), or a map without free
     /// space at `free_clearance`.
-    pub fn new(obstacles: &[Obstacle], width: f64, height: f64, config: &MclConfig) -> Result<Self> {
+    pub fn new(
+        obstacles: &[Obstacle],
+        width: f64,
+        height: f64,
+        config: &MclConfig,
+    ) -> Result<Self> {
         config.validate()?;
         let distances = DistanceField::new(
             obstacles,
