@@ -25,9 +25,9 @@ __all__ = [
     "validate_robustness_args",
 ]
 
-#: Seeded runs per condition and learner: the default study (40 conditions of 4 learners,
-#: 4 episodes x 1500 steps) then takes about 6 minutes on 2 idle cores (measured; see
-#: docs/robustness.md).
+#: Seeded runs per condition and learner: the default study (10 points x 4 learners x 32
+#: runs of 4 episodes x 1500 steps) then costs about 310 s of CPU time, about 3 minutes on 2
+#: idle cores (measured; see docs/robustness.md).
 DEFAULT_ROBUSTNESS_RUNS = 32
 #: What ``--quick`` changes among the options left at their defaults.
 ROBUSTNESS_QUICK = {"runs": 2, "episodes": 2, "steps": 300}
