@@ -96,6 +96,43 @@ def test_sensitivity_figure_one_line_per_other_combination(tmp_path):
     read_png(plots.plot_sensitivity(rows, "selection", tmp_path / "s.png"))
 
 
+def test_factor_effects_figure_one_panel_per_factor_and_a_line_per_learner(tmp_path):
+    def summaries(values):
+        return [
+            {"mean": None, "ci95": [None, None]}
+            if v is None
+            else {"mean": v, "ci95": [v - 0.1, v + 0.1]}
+            for v in values
+        ]
+
+    panels = {
+        "noise": plots.FactorPanel(
+            "noise",
+            ("0", "0.01", "0.1"),
+            {"q-sr": summaries([1.0, 0.8, 0.5]), "tosl-ibsr": summaries([1.0, 0.9, None])},
+        ),
+        "density": plots.FactorPanel(
+            "density",
+            ("0.1", "0.3"),
+            {"q-sr": summaries([1.0, 0.6]), "tosl-ibsr": summaries([1.0, 1.0])},
+        ),
+    }
+    img = read_png(
+        plots.plot_factor_effects(
+            panels, tmp_path / "f.png", ylabel="success", title="t", unit_interval=True
+        )
+    )
+    # Two panels of 3.6 inches and a margin, at the module's 120 dpi.
+    assert img.shape[:2] == (int(3.8 * 120), int((3.6 * 2 + 0.6) * 120))
+    rgb = img[..., :3]
+    red = (rgb[..., 0] > 0.7) & (rgb[..., 1] < 0.35) & (rgb[..., 2] < 0.35)
+    green = (rgb[..., 1] > 0.45) & (rgb[..., 0] < 0.35) & (rgb[..., 2] < 0.35)
+    # Both learners are drawn in both panels (the left and right halves of the figure).
+    half = rgb.shape[1] // 2
+    for colour in (red, green):
+        assert colour[:, :half].sum() > 50 and colour[:, half:].sum() > 50
+
+
 def test_long_curves_are_thinned_but_keep_both_ends():
     idx = plots._thin(21600)
     assert len(idx) <= plots.MAX_PLOTTED_POINTS

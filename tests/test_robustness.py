@@ -30,12 +30,12 @@ from ibsr.experiment.robustness_plan import (
     plan,
 )
 
-# A study of 3 points (the base, MCL, the densest scene) x 4 learners x 2 runs of 2 x 40
+# A study of 3 points (the base, MCL, the densest scene) x 4 learners x 4 runs of 2 x 40
 # steps: a few seconds.
 TINY: dict[str, Any] = {
     "factors": ("pose_source", "density"),
     "level": ("pose_source=truth,mcl", "density=0.3"),
-    "runs": 2,
+    "runs": 4,
     "episodes": 2,
     "steps": 40,
     "bootstrap": 200,
@@ -199,10 +199,10 @@ def test_the_stored_runs_are_the_native_cores_runs_of_the_points_configuration(s
         str(out / "scenes" / "scatter_d0.1_m0.toml"),
         "grid",
         "tosl-ibsr",
-        n_runs=2,
+        n_runs=TINY["runs"],
         seed=1,
-        episodes=2,
-        steps=40,
+        episodes=TINY["episodes"],
+        steps=TINY["steps"],
         task_params={"pose_source": "mcl", "odometry": {"alpha": [0.005] * 4}},
         record_trajectory=False,
     )
@@ -279,9 +279,9 @@ def test_an_interrupted_study_resumes_to_the_same_stores(study, tmp_path):
     # One run per chunk on one thread, so that the study is still running when interrupted.
     options = [
         "robustness", "--factors", "pose_source", "density", "--level",
-        "pose_source=truth,mcl", "--level", "density=0.3", "--runs", "2", "--episodes",
-        "2", "--steps", "40", "--bootstrap", "200", "--threads", "1", "--chunk-runs", "1",
-        "--out", str(resumed),
+        "pose_source=truth,mcl", "--level", "density=0.3", "--runs", str(TINY["runs"]),
+        "--episodes", "2", "--steps", "40", "--bootstrap", "200", "--threads", "1",
+        "--chunk-runs", "1", "--out", str(resumed),
     ]  # fmt: skip
     proc = subprocess.Popen(
         [sys.executable, "-m", "ibsr", *options],
@@ -306,7 +306,7 @@ def test_an_interrupted_study_resumes_to_the_same_stores(study, tmp_path):
     assert proc.returncode == 130 and "interrupted" in err
     assert (resumed / "INCOMPLETE").exists()
     assert not (resumed / "robustness.json").exists()
-    assert _count(second) < 2 * len(LEARNERS), "the interrupt came too late to test anything"
+    assert _count(second) < TINY["runs"] * len(LEARNERS), "the interrupt came too late"
     experiment.robustness(tiny(resumed, threads=1, chunk_runs=1), stream=io.StringIO())
     assert not (resumed / "INCOMPLETE").exists()
     assert _results(resumed) == _results(out)
