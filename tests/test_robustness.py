@@ -324,6 +324,16 @@ def _count(db_path: Path) -> int:
         return 0  # the store is being created
 
 
+def test_resuming_after_a_scene_file_was_edited_is_refused(tmp_path):
+    out = tmp_path / "edited"
+    args = tiny(out, factors=("density",), level=("density=0.05",), runs=1, no_figures=True)
+    experiment.robustness(args, stream=io.StringIO())
+    scene = out / "scenes" / "scatter_d0.05_m0.toml"
+    scene.write_text(scene.read_text() + "\n# moved a stick\n")
+    with pytest.raises(ValueError, match="not the scene the study generated"):
+        experiment.robustness(args, stream=io.StringIO())
+
+
 def test_resuming_with_other_options_names_what_differs(study):
     out, _ = study
     with pytest.raises(experiment.ConfigMismatchError, match=r"arguments\.episodes"):

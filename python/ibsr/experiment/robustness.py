@@ -128,14 +128,22 @@ def _open_directory(out: Path, config: dict[str, Any], *, overwrite: bool) -> No
 
 
 def _scene_files(out: Path, points: Sequence[Point]) -> dict[str, str]:
-    """Generate the scene of every point into ``out/scenes`` (the same file again on a
-    resume: the generator is deterministic); ``{point name: absolute scene path}``."""
+    """Generate the scene of every point into ``out/scenes``; ``{point name: absolute scene
+    path}``. On a resume the file must still be the generator's (it is deterministic): a
+    changed one is a ``ValueError`` naming it, since the stored runs were made in the other."""
     paths: dict[str, str] = {}
     for p in points:
         path = (out / "scenes" / f"{p.scene_name}.toml").resolve()
-        if not path.is_file():
+        scene = generate_scene(p)
+        if path.is_file():
+            if path.read_text(encoding="utf-8") != scene.to_toml():
+                raise ValueError(
+                    f"{path} is not the scene the study generated for it (edited?); "
+                    "start over with --overwrite"
+                )
+        else:
             path.parent.mkdir(parents=True, exist_ok=True)
-            generate_scene(p).save(path)
+            scene.save(path)  # atomically
         paths[p.name] = str(path)
     return paths
 
