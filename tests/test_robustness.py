@@ -359,7 +359,11 @@ def test_resuming_with_other_options_names_what_differs(study):
         ({"runs": 0}, ibsr.InvalidParameterError, "--runs must be at least 1, got 0"),
         ({"runs": 1.5}, ibsr.InvalidTypeError, "--runs must be an integer"),
         ({"steps": 0}, ibsr.InvalidParameterError, "--steps must be at least 1"),
-        ({"episodes": 10**9}, ibsr.InvalidParameterError, "--episodes must be at most"),
+        (
+            {"episodes": 10**9},
+            ibsr.InvalidParameterError,
+            "`--episodes` = 1000000000: must be at most",
+        ),
         ({"seed": -1}, ibsr.ConfigError, "--seed must be in"),
         ({"backend": "slurm"}, ibsr.ConfigError, "unknown backend 'slurm'"),
         ({"threads": 0}, ibsr.InvalidParameterError, "--threads must be at least 1"),

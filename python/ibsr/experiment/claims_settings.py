@@ -8,7 +8,6 @@ generates its options from them.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +15,7 @@ from typing import Any
 import ibsr
 from ibsr.experiment.reconstructions import Reconstruction
 from ibsr.experiment.records import RunArrays
-from ibsr.experiment.settings import BACKENDS, SEED_LIMIT
+from ibsr.experiment.settings import BACKENDS, SEED_LIMIT, apply_quick
 
 __all__ = [
     "CLAIMS_QUICK",
@@ -84,13 +83,7 @@ class ClaimsArgs:
 
 def resolve_claims_args(args: ClaimsArgs) -> ClaimsArgs:
     """``args`` with ``quick`` applied to the options still at their defaults."""
-    if args.quick:
-        defaults = {f.name: f.default for f in dataclasses.fields(ClaimsArgs)}
-        changes: dict[str, Any] = {
-            k: v for k, v in CLAIMS_QUICK.items() if getattr(args, k) == defaults[k]
-        }
-        args = dataclasses.replace(args, **changes)
-    return args
+    return apply_quick(args, CLAIMS_QUICK)
 
 
 def validate_claims_args(args: ClaimsArgs) -> None:

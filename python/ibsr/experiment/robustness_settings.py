@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
 
-import ibsr
 from ibsr.experiment.robustness_plan import FACTORS
-from ibsr.experiment.settings import BACKENDS, LIMITS, MAX_STEPS_PER_RUN, SEED_LIMIT
+from ibsr.experiment.settings import BACKENDS, COUNT_MINIMA, apply_quick, check_run_options
 
 __all__ = [
     "DEFAULT_ROBUSTNESS_RUNS",
@@ -98,45 +96,17 @@ class RobustnessArgs:
 def resolve_robustness_args(args: RobustnessArgs) -> RobustnessArgs:
     """``args`` with ``quick`` applied to the options still at their defaults and the
     default number of runs filled in."""
-    if args.quick:
-        defaults = {f.name: f.default for f in dataclasses.fields(RobustnessArgs)}
-        changes: dict[str, Any] = {
-            k: v for k, v in ROBUSTNESS_QUICK.items() if getattr(args, k) == defaults[k]
-        }
-        args = dataclasses.replace(args, **changes)
+    args = apply_quick(args, ROBUSTNESS_QUICK)
     if args.runs is None:
         args = dataclasses.replace(args, runs=DEFAULT_ROBUSTNESS_RUNS)
     return args
 
 
 def validate_robustness_args(args: RobustnessArgs) -> None:
-    """Raise ``ibsr.InvalidParameterError`` naming a count below 1 or above its limit,
-    ``ibsr.InvalidTypeError`` for a count or seed that is not an integer, and
-    ``ibsr.ConfigError`` for a seed outside ``[0, 2**64)`` or an unknown backend (the factors
-    and levels are checked by :func:`ibsr.experiment.robustness_plan.plan`)."""
-    if isinstance(args.seed, bool) or not isinstance(args.seed, int):
-        raise ibsr.InvalidTypeError(f"--seed must be an integer, got {args.seed!r}")
-    if not 0 <= args.seed < SEED_LIMIT:
-        raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    for name in ("runs", "episodes", "steps", "bootstrap", "chunk_runs", "threads"):
-        value = getattr(args, name)
-        if value is None and name == "threads":
-            continue
-        option = name.replace("_", "-")
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ibsr.InvalidTypeError(f"--{option} must be an integer, got {value!r}")
-        if value < 1:
-            raise ibsr.InvalidParameterError(f"--{option} must be at least 1, got {value}")
-        if value > LIMITS[name]:
-            raise ibsr.InvalidParameterError(
-                f"--{option} must be at most {LIMITS[name]}, got {value}"
-            )
-    if args.episodes * args.steps > MAX_STEPS_PER_RUN:
-        raise ibsr.InvalidParameterError(
-            f"--episodes x --steps = {args.episodes} x {args.steps}: a run's records must "
-            f"hold at most {MAX_STEPS_PER_RUN} steps"
-        )
-    if args.backend not in BACKENDS:
-        raise ibsr.ConfigError(
-            f"unknown backend {args.backend!r}; the backends are {', '.join(BACKENDS)}"
-        )
+    """The checks every experiment's arguments share
+    (:func:`ibsr.experiment.settings.check_run_options`): ``ibsr.InvalidParameterError``
+    naming a count below 1 or above its limit, ``ibsr.InvalidTypeError`` for a count or seed
+    that is not an integer, ``ibsr.ConfigError`` for a seed outside ``[0, 2**64)`` or an
+    unknown backend. The factors and levels are checked by
+    :func:`ibsr.experiment.robustness_plan.plan`."""
+    check_run_options(args, COUNT_MINIMA)

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 import ibsr
 from ibsr import _core
 
 __all__ = [
     "BACKENDS",
+    "COUNT_MINIMA",
     "DEFAULT_RUNS",
     "GOAL_MODES",
     "LIMITS",
@@ -30,6 +32,8 @@ __all__ = [
     "TASKS",
     "ReproduceArgs",
     "SweepArgs",
+    "apply_quick",
+    "check_run_options",
     "output_dir",
     "resolve",
     "run_name",
@@ -202,6 +206,28 @@ class SweepArgs:
 _Args = TypeVar("_Args", ReproduceArgs, SweepArgs)
 
 
+class _HasQuick(Protocol):
+    @property
+    def quick(self) -> bool: ...
+
+
+_AnyArgs = TypeVar("_AnyArgs", bound=_HasQuick)
+
+
+def apply_quick(args: _AnyArgs, quick: Mapping[str, Any]) -> _AnyArgs:
+    """The arguments dataclass ``args`` with ``quick``'s values for the options still at
+    their defaults, if ``args.quick`` (every experiment's ``--quick``); else ``args``.
+
+    >>> apply_quick(ReproduceArgs(quick=True, runs=3), QUICK).runs, QUICK["steps"]
+    (3, 300)
+    """
+    if not args.quick:
+        return args
+    defaults = {f.name: f.default for f in dataclasses.fields(args)}  # type: ignore[arg-type]
+    changes = {k: v for k, v in quick.items() if getattr(args, k) == defaults[k]}
+    return dataclasses.replace(args, **changes)  # type: ignore[type-var]
+
+
 def resolve(args: _Args) -> _Args:
     """``args`` with ``quick`` applied and the per-task default number of runs filled in.
 
@@ -211,12 +237,7 @@ def resolve(args: _Args) -> _Args:
     """
     if args.task not in TASKS:
         raise ValueError(f"unknown task {args.task!r}; the tasks are {', '.join(TASKS)}")
-    if args.quick:
-        defaults = {f.name: f.default for f in dataclasses.fields(args)}
-        changes: dict[str, Any] = {
-            k: v for k, v in QUICK.items() if getattr(args, k) == defaults[k]
-        }
-        args = dataclasses.replace(args, **changes)
+    args = apply_quick(args, QUICK)
     if args.runs is None:
         args = dataclasses.replace(args, runs=DEFAULT_RUNS[args.task])
     return args
@@ -249,21 +270,32 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
     Names, parameters and files are checked where they are resolved (the learner and task
     configurations, the scenes), before the first run.
     """
+    # Each integer option and its least value (0 for latch_steps: the first arrival).
+    check_run_options(args, {**COUNT_MINIMA, "latch_steps": 0})
+    if not args.scenes:
+        raise ibsr.InvalidParameterError("--scenes needs at least one scene")
+
+
+#: The count options every experiment has, and their least values.
+COUNT_MINIMA = {
+    "runs": 1,
+    "episodes": 1,
+    "steps": 1,
+    "bootstrap": 1,
+    "chunk_runs": 1,
+    "threads": 1,
+}
+
+
+def check_run_options(args: Any, minima: Mapping[str, int]) -> None:
+    """The checks of :func:`validate` that every experiment's arguments share: the seed, each
+    integer option of ``minima`` against its least value (``threads`` may be ``None``: every
+    core), the counts against :data:`LIMITS`, the steps of a run, and the backend."""
     # Checked before anything is created: an error here leaves no output directory behind.
     if isinstance(args.seed, bool) or not isinstance(args.seed, int):
         raise ibsr.InvalidTypeError(f"--seed must be an integer, got {args.seed!r}")
     if not 0 <= args.seed < SEED_LIMIT:
         raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    # Each integer option and its least value (0 for latch_steps: the first arrival).
-    minima = {
-        "runs": 1,
-        "episodes": 1,
-        "steps": 1,
-        "bootstrap": 1,
-        "chunk_runs": 1,
-        "threads": 1,
-        "latch_steps": 0,
-    }
     for name, minimum in minima.items():
         value = getattr(args, name)
         if value is None and name == "threads":
@@ -287,8 +319,6 @@ def validate(args: ReproduceArgs | SweepArgs) -> None:
             f"invalid parameters `--episodes` x `--steps` = {args.episodes} x {args.steps}: "
             f"a run's records must hold at most {MAX_STEPS_PER_RUN} steps"
         )
-    if not args.scenes:
-        raise ibsr.InvalidParameterError("--scenes needs at least one scene")
     if args.backend not in BACKENDS:
         raise ibsr.ConfigError(
             f"unknown backend {args.backend!r}; the backends are {', '.join(BACKENDS)}"
