@@ -122,6 +122,17 @@ def test_factor_effects_figure_one_panel_per_factor_and_a_line_per_learner(tmp_p
             panels, tmp_path / "f.png", ylabel="success", title="t", unit_interval=True
         )
     )
+    # A panel without a value (say, the localisation error of the truth) is drawn empty.
+    nothing = plots.FactorPanel("truth", ("a", "b"), {"q-sr": summaries([None, None])})
+    read_png(
+        plots.plot_factor_effects(
+            {**panels, "truth": nothing},
+            tmp_path / "g.png",
+            ylabel="m",
+            title="t",
+            empty="not estimated",
+        )
+    )
     # Two panels of 3.6 inches and a margin, at the module's 120 dpi.
     assert img.shape[:2] == (int(3.8 * 120), int((3.6 * 2 + 0.6) * 120))
     rgb = img[..., :3]

@@ -353,11 +353,12 @@ def plot_factor_effects(
     ylabel: str,
     title: str,
     unit_interval: bool = False,
+    empty: str = "no values",
 ) -> Path:
     """One metric against each factor of a one-factor-at-a-time study: one panel per factor
     (its levels along x, evenly spaced), one line per learner with 95 % CI bars, the panels
     sharing the y axis so that the factors' effects compare. ``unit_interval`` fixes the y
-    axis to [0, 1] (a rate)."""
+    axis to [0, 1] (a rate); a panel without a single value says ``empty`` instead."""
     n = max(1, len(panels))
     fig, axes = _subplots(1, n, figsize=(3.6 * n + 0.6, 3.8), squeeze=False, layout="constrained")
     shared = axes[0][0]
@@ -380,6 +381,8 @@ def plot_factor_effects(
                 capsize=3,
                 label=learner,
             )
+        if all(s["mean"] is None for line in panel.learners.values() for s in line):
+            ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", color="0.4")
         ax.set_xticks(range(len(panel.levels)), panel.levels)
         ax.set_xlim(-0.5, len(panel.levels) - 0.5)
         ax.set_xlabel(panel.label)

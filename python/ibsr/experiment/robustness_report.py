@@ -301,6 +301,13 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+# What an empty panel of a metric's figure means.
+_EMPTY = {
+    "localisation_error": "the true pose: nothing estimated",
+    "first_goal_step": "no run reached the goal",
+}
+
+
 def _figures(doc: Mapping[str, Any], directory: Path) -> list[Path]:
     files = []
     for metric, (label, _) in METRICS.items():
@@ -323,6 +330,7 @@ def _figures(doc: Mapping[str, Any], directory: Path) -> list[Path]:
                 title=f"{label} against each factor (mean, 95% CI over "
                 f"{doc['settings']['runs']} runs)",
                 unit_interval=metric == "success_rate",
+                empty=_EMPTY.get(metric, "no values"),
             )
         )
     return files
