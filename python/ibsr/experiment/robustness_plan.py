@@ -1,8 +1,9 @@
-"""What ``ibsr robustness`` runs: its factors, their levels, the base condition, the plan. The
-study varies one factor at a time around one *base condition* (docs/robustness.md): a full
-factorial of the four factors (5 x 3 x 4 x 4 levels) would cost 240 conditions per learner
-instead of the plan's 13 distinct points, for interactions the one-factor plan does not
-claim to measure. A *point* (:class:`Point`) is one condition of the sweep: where the
+"""What ``ibsr robustness`` runs: its factors, their levels, the base condition, the plan.
+
+The study varies one factor at a time around one *base condition* (docs/robustness.md): a
+full factorial of the four factors (5 x 3 x 4 x 4 levels) would cost 240 conditions per
+learner instead of the plan's 13 distinct points, for interactions the one-factor plan does
+not claim to measure. A *point* (:class:`Point`) is one condition of the sweep: where the
 learner's pose comes from, the odometry's noise, and the generated scene (its density and
 its number of moving obstacles). The plan (:func:`plan`) lists, for every factor, the point
 of each of its levels; points that two factors share (the base, and the pose source
