@@ -42,7 +42,8 @@ _INCOMPLETE_TEXT = (
     "This experiment directory is incomplete: a command writing it was stopped or is still\n"
     "running. Its run store (runs.sqlite) keeps every finished run: `ibsr reproduce --resume\n"
     "DIR` (or `ibsr sweep --resume DIR`) runs the rest, `ibsr report DIR` rebuilds the files\n"
-    "of a complete store. Until then, no file here is a result.\n"
+    "of a complete store. A study of several stores (`ibsr robustness --out DIR`) resumes by\n"
+    "running the same command again. Until then, no file here is a result.\n"
 )
 
 
