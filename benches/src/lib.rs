@@ -111,6 +111,7 @@ pub fn thousand_obstacles() -> Result<Scene, SimError> {
             radius: 0.5,
         },
         obstacles,
+        movers: Vec::new(),
     };
     Scene::new(parts, "benches::thousand_obstacles")
 }

@@ -289,6 +289,8 @@ class Scene:
         *,
         cell_size: float = 0.5,
         reserve_route: bool = True,
+        movers: int = 0,
+        mover_speed: float = 0.4,
     ) -> Scene: ...
     @staticmethod
     def generated_kinds() -> list[str]: ...
@@ -348,6 +350,11 @@ class Scene:
     def goal(self) -> tuple[float, float, float]: ...
     @property
     def obstacles(self) -> list[dict[str, Any]]: ...
+    @property
+    def movers(self) -> list[dict[str, Any]]:
+        """Moving obstacles: shape (``radius`` or ``size``/``angle_deg``), waypoints, speed, mode, phase."""
+    def mover_positions(self, t: float) -> list[tuple[float, float]]:
+        """Every mover's centre at simulated time ``t`` (s), in the order of ``movers``."""
     @property
     def colliders(self) -> list[dict[str, Any]]: ...
     @property

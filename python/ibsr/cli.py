@@ -61,6 +61,11 @@ class GenerateSceneArgs:
         default=False,
         metadata={"help": "scatter only: let sticks fall anywhere (no reserved free route)"},
     )
+    movers: int = field(
+        default=0,
+        metadata={"help": "moving obstacles to add (disks and boxes on paths clear of the walls)"},
+    )
+    mover_speed: float = field(default=0.4, metadata={"help": "the movers' speed, m/s"})
 
 
 def _add_dataclass_arguments(parser: argparse.ArgumentParser, cls: type) -> None:
@@ -182,9 +187,12 @@ def _generate_scene(kind: str, args: GenerateSceneArgs) -> None:
         args.seed,
         cell_size=args.cell_size,
         reserve_route=not args.anywhere,
+        movers=args.movers,
+        mover_speed=args.mover_speed,
     )
     scene.save(args.out)
-    print(f"{args.out}: {scene.name}, {len(scene.obstacles)} obstacles")
+    movers = f", {len(scene.movers)} movers" if scene.movers else ""
+    print(f"{args.out}: {scene.name}, {len(scene.obstacles)} obstacles{movers}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -103,8 +103,18 @@ impl PyScene {
     /// the same arguments. Every generated scene has a route for the robot's disk from start
     /// to goal; raises InvalidParameterError naming a bad argument and SceneError when no
     /// passable layout was found (lower the density).
+    ///
+    /// ``movers`` (an int >= 0) adds that many moving obstacles, disks and boxes moving at
+    /// ``mover_speed`` m/s on random paths clear of the walls, the start and the goal
+    /// (``Scene.movers``); the static layout is the same whatever their number.
     #[staticmethod]
-    #[pyo3(signature = (kind, width, height, density, seed = 0, *, cell_size = 0.5, reserve_route = true))]
+    #[pyo3(signature = (
+        kind, width, height, density, seed = 0, *, cell_size = 0.5, reserve_route = true,
+        movers = Int::Value(0), mover_speed = ibsr_sim::generate::DEFAULT_MOVER_SPEED
+    ),
+    text_signature = "(kind, width, height, density, seed=0, *, cell_size=0.5, reserve_route=True, movers=0, mover_speed=0.4)"
+    )]
+    #[allow(clippy::too_many_arguments)]
     fn generate(
         kind: &str,
         width: f64,
@@ -113,7 +123,10 @@ impl PyScene {
         seed: u64,
         cell_size: f64,
         reserve_route: bool,
+        movers: Int,
+        mover_speed: f64,
     ) -> PyResult<Self> {
+        let movers = crate::convert::count("movers", &movers)?;
         let options = ibsr_sim::GenerateOptions {
             kind: kind.parse::<ibsr_sim::SceneKind>().py()?,
             width,
@@ -122,6 +135,8 @@ impl PyScene {
             seed,
             cell_size,
             reserve_route,
+            movers,
+            mover_speed,
         };
         Ok(Self::from(ibsr_sim::generate(&options).py()?))
     }
@@ -181,6 +196,65 @@ impl PyScene {
     #[getter]
     fn obstacles<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         obstacle_dicts(py, self.inner.obstacles())
+    }
+
+    /// The moving obstacles as dicts: ``{"shape": "disk", "radius": r, ...}`` or
+    /// ``{"shape": "box", "size": (sx, sy), "angle_deg": a, ...}``, each with
+    /// ``"waypoints"`` (a list of ``(x, y)``), ``"speed"`` (m/s), ``"mode"`` (``"loop"`` or
+    /// ``"bounce"``) and ``"phase"`` (s).
+    #[getter]
+    fn movers<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.inner
+            .movers()
+            .iter()
+            .map(|m| {
+                let d = PyDict::new(py);
+                match m.shape {
+                    ibsr_sim::MoverShape::Box { size, angle_deg } => {
+                        d.set_item("shape", "box")?;
+                        d.set_item("size", (size[0], size[1]))?;
+                        d.set_item("angle_deg", angle_deg)?;
+                    }
+                    ibsr_sim::MoverShape::Disk { radius } => {
+                        d.set_item("shape", "disk")?;
+                        d.set_item("radius", radius)?;
+                    }
+                }
+                let waypoints: Vec<(f64, f64)> = m.waypoints.iter().map(|p| (p[0], p[1])).collect();
+                d.set_item("waypoints", waypoints)?;
+                d.set_item("speed", m.speed)?;
+                let mode = match m.mode {
+                    ibsr_sim::MoverMode::Loop => "loop",
+                    ibsr_sim::MoverMode::Bounce => "bounce",
+                };
+                d.set_item("mode", mode)?;
+                d.set_item("phase", m.phase)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Where every mover's centre is at simulated time ``t`` (s, since the episode's reset):
+    /// a list of ``(x, y)`` in the order of ``movers``. Raises InvalidParameterError for a
+    /// ``t`` that is not a finite number >= 0.
+    fn mover_positions(&self, t: f64) -> PyResult<Vec<(f64, f64)>> {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(ibsr_sim::SimError::invalid(
+                "t",
+                t,
+                "must be a finite number >= 0 (s)",
+            ))
+            .py();
+        }
+        Ok(self
+            .inner
+            .movers()
+            .iter()
+            .map(|m| {
+                let [x, y] = m.position_at(t);
+                (x, y)
+            })
+            .collect())
     }
 
     /// Every collider (obstacles, then the boundary walls if enclosed), as ``obstacles``.
@@ -293,11 +367,15 @@ impl PyScene {
 
     fn __repr__(&self) -> String {
         format!(
-            "Scene({:?}, {} x {} m, {} obstacles)",
+            "Scene({:?}, {} x {} m, {} obstacles{})",
             self.name,
             self.width,
             self.height,
-            self.inner.obstacles().len()
+            self.inner.obstacles().len(),
+            match self.inner.movers().len() {
+                0 => String::new(),
+                n => format!(", {n} movers"),
+            }
         )
     }
 }

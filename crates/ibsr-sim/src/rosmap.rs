@@ -602,6 +602,7 @@ impl Scene {
                 radius: options.goal_radius,
             },
             obstacles,
+            movers: Vec::new(),
         };
         Scene::new(parts, &yaml_path.display().to_string())
     }

@@ -32,7 +32,18 @@
 //! center = [2.0, 1.5]
 //! size = [0.1, 1.0]
 //! angle_deg = 0.0           # optional, default 0
+//!
+//! [[movers]]                # moving obstacles, any number up to MAX_MOVERS, optional
+//! shape = "disk"            # "disk" with `radius`, or "box" with `size` and `angle_deg`
+//! radius = 0.2
+//! waypoints = [[1.0, 2.5], [3.0, 2.5]]  # at least two, inside the area
+//! speed = 0.4               # m/s, in (0, MAX_MOVER_SPEED]
+//! mode = "bounce"           # optional: "loop" (default, last back to first) or "bounce"
+//! phase = 0.0               # optional (s): starts where a phase-0 mover is at t = phase
 //! ```
+//! Movers follow the clock ([`crate::movers`]): where one is depends on the simulated time
+//! only. A box mover (`shape = "box"`, `size = [w, h]`, optional `angle_deg`) translates
+//! without turning.
 //! Unknown keys are errors, and so is every impossible scene: see [`SceneParts::validate`].
 
 use std::path::Path;
@@ -40,6 +51,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
+pub use crate::movers::{MAX_MOVERS, Mover};
 use crate::pose::Pose;
 use crate::shapes;
 pub use crate::shapes::Obstacle;
@@ -156,6 +168,9 @@ pub struct SceneParts {
     /// Walls and obstacles inside the area (boundary walls not included).
     #[serde(default)]
     pub obstacles: Vec<Obstacle>,
+    /// Moving obstacles ([`crate::movers`]); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub movers: Vec<Mover>,
 }
 
 /// A navigation scene: area, obstacles, start, goal and the grid task's cell size — always
@@ -333,6 +348,11 @@ impl Scene {
         &self.parts.obstacles
     }
 
+    /// The moving obstacles ([`crate::movers`]).
+    pub fn movers(&self) -> &[Mover] {
+        &self.parts.movers
+    }
+
     /// The start pose (heading in radians).
     pub fn start_pose(&self) -> Pose {
         self.parts.start_pose()
@@ -404,6 +424,17 @@ impl SceneParts {
     /// [`MAX_CROWDED_PAIRS`] pairs of them whose bounding boxes overlap; a cell larger than
     /// the area; a start or goal outside the area; a goal inside an obstacle; a start pose at
     /// which the robot's body overlaps an obstacle or sticks out of the area.
+    ///
+    /// Movers (`movers[i]`): more than [`MAX_MOVERS`]; a box `size` or disk `radius` below
+    /// [`MIN_LENGTH`] or beyond the area's larger side (half of it for a radius); an
+    /// `angle_deg` beyond [`MAX_ANGLE_DEG`]; fewer than 2 or more than
+    /// [`crate::movers::MAX_WAYPOINTS`] waypoints, a waypoint outside the area, a path shorter
+    /// than [`MIN_LENGTH`]; a `speed` not in `(0, MAX_MOVER_SPEED]`
+    /// ([`crate::movers::MAX_MOVER_SPEED`]); a `phase` not in `[0, MAX_PHASE]`
+    /// ([`crate::movers::MAX_PHASE`]); a mover that overlaps the robot's body at the start
+    /// pose at `t = 0`. Movers may cross static obstacles, the goal and each other (they
+    /// collide with the robot only), and the route checks ([`crate::passability`]) ignore
+    /// them: a mover blocks a passage for a while, not for ever.
     pub fn validate(&self, origin: &str) -> Result<()> {
         let err = |field: &str, message: String| SimError::InvalidField {
             origin: origin.to_string(),
@@ -554,6 +585,7 @@ impl SceneParts {
                 ),
             ));
         }
-        Ok(())
+        crate::movers::check(&self.movers, self.width, self.height, start)
+            .map_err(|(field, message)| err(&field, message))
     }
 }

@@ -153,6 +153,7 @@ fn random_clutter_blocks_the_brute_force_cells() {
                 radius: 0.2,
             },
             obstacles,
+            movers: Vec::new(),
         };
         let scene = Scene::new(parts, "clutter").unwrap();
         let what = format!("clutter seed {seed}");

@@ -242,6 +242,7 @@ fn scene_parts() -> impl Strategy<Value = SceneParts> {
                     radius: gr,
                 },
                 obstacles,
+                movers: Vec::new(),
             },
         )
 }

@@ -35,6 +35,7 @@
 //! ```
 
 mod maze;
+mod movers;
 mod office;
 mod scatter;
 
@@ -48,6 +49,7 @@ use crate::error::{Result, SimError};
 use crate::passability;
 use crate::scene::{Goal, Obstacle, Scene, SceneParts, Start};
 
+pub use movers::{DEFAULT_MOVER_SPEED, MOVER_CLEARANCE};
 pub use scatter::SCATTER_MAX_PER_M2;
 
 /// The radius (m) of the disk that must have a route from start to goal: the robot's.
@@ -124,8 +126,13 @@ fn default_cell_size() -> f64 {
     0.5
 }
 
+fn default_mover_speed() -> f64 {
+    DEFAULT_MOVER_SPEED
+}
+
 /// What to generate. Deserialises from JSON or TOML; unknown keys are errors; `seed`,
-/// `cell_size` and `reserve_route` are optional (0, 0.5 m, `true`).
+/// `cell_size`, `reserve_route`, `movers` and `mover_speed` are optional (0, 0.5 m, `true`,
+/// 0, [`DEFAULT_MOVER_SPEED`]).
 ///
 /// ```
 /// use ibsr_sim::generate::{GenerateOptions, SceneKind};
@@ -157,6 +164,16 @@ pub struct GenerateOptions {
     /// `true`; `false` lets sticks fall anywhere.
     #[serde(default = "default_true")]
     pub reserve_route: bool,
+    /// How many moving obstacles to add (at most [`crate::movers::MAX_MOVERS`]): disks and
+    /// boxes on random paths clear of the walls, the start and the goal (see
+    /// [`MOVER_CLEARANCE`]). Optional, default 0; the static layout is the same whatever
+    /// the number (the movers are drawn from a stream of their own).
+    #[serde(default)]
+    pub movers: usize,
+    /// The movers' speed (m/s), in `(0, MAX_MOVER_SPEED]`
+    /// ([`crate::movers::MAX_MOVER_SPEED`]). Optional, default [`DEFAULT_MOVER_SPEED`].
+    #[serde(default = "default_mover_speed")]
+    pub mover_speed: f64,
 }
 
 impl Default for GenerateOptions {
@@ -170,6 +187,8 @@ impl Default for GenerateOptions {
             seed: 0,
             cell_size: default_cell_size(),
             reserve_route: true,
+            movers: 0,
+            mover_speed: DEFAULT_MOVER_SPEED,
         }
     }
 }
@@ -191,7 +210,26 @@ impl GenerateOptions {
         in_range("width", self.width, SIDE_RANGE, " (m)")?;
         in_range("height", self.height, SIDE_RANGE, " (m)")?;
         in_range("density", self.density, (0.0, 1.0), "")?;
-        in_range("cell_size", self.cell_size, CELL_SIZE_RANGE, " (m)")
+        in_range("cell_size", self.cell_size, CELL_SIZE_RANGE, " (m)")?;
+        if self.movers > crate::movers::MAX_MOVERS {
+            return Err(SimError::invalid(
+                "movers",
+                self.movers,
+                format!("must be at most {}", crate::movers::MAX_MOVERS),
+            ));
+        }
+        let max_speed = crate::movers::MAX_MOVER_SPEED;
+        if !(self.mover_speed.is_finite()
+            && self.mover_speed > 0.0
+            && self.mover_speed <= max_speed)
+        {
+            return Err(SimError::invalid(
+                "mover_speed",
+                self.mover_speed,
+                format!("must be a finite number in (0, {max_speed}] (m/s)"),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -236,10 +274,13 @@ pub(crate) struct Layout {
 pub fn generate(options: &GenerateOptions) -> Result<Scene> {
     options.validate()?;
     let o = options;
-    let name = format!(
+    let mut name = format!(
         "{}_{}x{}_d{}_s{}",
         o.kind, o.width, o.height, o.density, o.seed
     );
+    if o.movers > 0 {
+        name.push_str(&format!("_m{}", o.movers));
+    }
     for attempt in 0..MAX_ATTEMPTS {
         let mut rng = Rng::derive(o.seed, attempt as u64);
         let layout = match o.kind {
@@ -270,10 +311,19 @@ pub fn generate(options: &GenerateOptions) -> Result<Scene> {
                 radius: GOAL_RADIUS,
             },
             obstacles: layout.obstacles,
+            movers: Vec::new(),
         };
-        let scene = Scene::new(parts, &format!("generated scene `{name}`"))?;
+        let origin = format!("generated scene `{name}`");
+        let scene = Scene::new(parts, &origin)?;
         if passability::disk_route_exists(&scene, ROUTE_RADIUS)? {
-            return Ok(scene);
+            if o.movers == 0 {
+                return Ok(scene);
+            }
+            let mut rng = Rng::derive(o.seed, movers::STREAM + attempt as u64);
+            let placed = movers::place(o, &scene, &mut rng)?;
+            let mut parts = scene.into_parts();
+            parts.movers = placed;
+            return Scene::new(parts, &origin);
         }
     }
     Err(SimError::NoPassableScene {

@@ -48,6 +48,7 @@ pub fn open_scene(size: f64, obstacles: Vec<Obstacle>, start: (f64, f64, f64)) -
             radius: 0.05,
         },
         obstacles,
+        movers: Vec::new(),
     };
     Scene::new(parts, "open test scene").expect("a valid test scene")
 }
