@@ -162,7 +162,7 @@ impl TryFrom<MoverFields> for Mover {
                 }
                 let size = f
                     .size
-                    .ok_or("a `box` mover needs `size = [w, h]`".to_string())?;
+                    .ok_or("a `box` mover needs `size` (two numbers, [w, h])".to_string())?;
                 MoverShape::Box {
                     size,
                     angle_deg: f.angle_deg.unwrap_or(0.0),
@@ -302,6 +302,20 @@ impl Mover {
         match self.shape {
             MoverShape::Box { size, .. } => size[0].hypot(size[1]) / 2.0,
             MoverShape::Disk { radius } => radius,
+        }
+    }
+
+    /// The mover at time `t` as a sonar (and contact) target.
+    pub(crate) fn sonar_target(&self, t: f64) -> crate::sonar::SonarTarget {
+        match self.shape {
+            MoverShape::Box { size, angle_deg } => crate::sonar::SonarTarget::new(&Obstacle {
+                center: self.position_at(t),
+                size,
+                angle_deg,
+            }),
+            MoverShape::Disk { radius } => {
+                crate::sonar::SonarTarget::disk(self.position_at(t), radius)
+            }
         }
     }
 

@@ -7,10 +7,10 @@
 //! the first hit of the ray is the answer. So each cone costs, per nearby obstacle, one point
 //! projection and at most two ray casts — all parry queries — and is exact.
 
-use rapier2d::math::Vector;
+use rapier2d::math::{Pose as RPose, Vector};
 use rapier2d::parry::bounding_volume::Aabb;
-use rapier2d::parry::query::{PointQuery, Ray, RayCast};
-use rapier2d::parry::shape::Cuboid;
+use rapier2d::parry::query::{PointProjection, PointQuery, Ray, RayCast, RayIntersection};
+use rapier2d::parry::shape::{Ball, Cuboid, Shape};
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
@@ -18,11 +18,56 @@ use crate::robot::{N_SONARS, SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
 use crate::scene::Obstacle;
 use ibsr_core::Rng;
 
-/// A static obstacle prepared for sonar queries.
+/// The shape of a sonar target: a box (walls, obstacles, box movers) or a disk (disk
+/// movers). An enum rather than a `dyn Shape` so that the cone queries dispatch without a
+/// virtual call and the boxes' queries stay the ones the readings have always used.
+#[derive(Debug, Clone, Copy)]
+enum TargetShape {
+    Cuboid(Cuboid),
+    Ball(Ball),
+}
+
+impl TargetShape {
+    fn as_shape(&self) -> &dyn Shape {
+        match self {
+            TargetShape::Cuboid(c) => c,
+            TargetShape::Ball(b) => b,
+        }
+    }
+
+    fn project_point(&self, pose: &RPose, p: Vector) -> PointProjection {
+        match self {
+            TargetShape::Cuboid(c) => c.project_point(pose, p, true),
+            TargetShape::Ball(b) => b.project_point(pose, p, true),
+        }
+    }
+
+    fn cast_ray(&self, pose: &RPose, ray: &Ray, max: f32) -> Option<f32> {
+        match self {
+            TargetShape::Cuboid(c) => c.cast_ray(pose, ray, max, true),
+            TargetShape::Ball(b) => b.cast_ray(pose, ray, max, true),
+        }
+    }
+
+    fn cast_ray_and_get_normal(
+        &self,
+        pose: &RPose,
+        ray: &Ray,
+        max: f32,
+    ) -> Option<RayIntersection> {
+        match self {
+            TargetShape::Cuboid(c) => c.cast_ray_and_get_normal(pose, ray, max, true),
+            TargetShape::Ball(b) => b.cast_ray_and_get_normal(pose, ray, max, true),
+        }
+    }
+}
+
+/// An obstacle prepared for sonar queries: a box ([`SonarTarget::new`]) or a disk
+/// ([`SonarTarget::disk`]), at a fixed pose (a mover gets a new target wherever it is).
 #[derive(Debug, Clone)]
 pub struct SonarTarget {
-    pose: rapier2d::math::Pose,
-    shape: Cuboid,
+    pose: RPose,
+    shape: TargetShape,
     aabb: Aabb,
 }
 
@@ -31,17 +76,40 @@ impl SonarTarget {
     pub fn new(o: &Obstacle) -> Self {
         let (pose, shape) = crate::shapes::obstacle_shape(o);
         let aabb = shape.aabb(&pose);
-        SonarTarget { pose, shape, aabb }
+        SonarTarget {
+            pose,
+            shape: TargetShape::Cuboid(shape),
+            aabb,
+        }
+    }
+
+    /// Prepares a disk of `radius` (m) centred on `center`.
+    ///
+    /// ```
+    /// use ibsr_sim::sonar::{SonarTarget, cone_reading};
+    /// // A disk of radius 0.25 centred 0.75 m ahead: its near edge is 0.5 m away.
+    /// let disk = SonarTarget::disk([0.75, 0.0], 0.25);
+    /// let r = cone_reading([0.0, 0.0], 0.0, 15f64.to_radians(), 1.0, &[disk]);
+    /// assert!((r - 0.5).abs() < 1e-6);
+    /// ```
+    pub fn disk(center: [f64; 2], radius: f64) -> Self {
+        let pose = RPose::from_translation(Vector::new(center[0] as f32, center[1] as f32));
+        let ball = Ball::new(radius as f32);
+        SonarTarget {
+            aabb: ball.aabb(&pose),
+            pose,
+            shape: TargetShape::Ball(ball),
+        }
     }
 
     /// The obstacle's pose.
-    pub(crate) fn pose(&self) -> &rapier2d::math::Pose {
+    pub(crate) fn pose(&self) -> &RPose {
         &self.pose
     }
 
     /// The obstacle's shape.
-    pub(crate) fn shape(&self) -> &Cuboid {
-        &self.shape
+    pub(crate) fn shape(&self) -> &dyn Shape {
+        self.shape.as_shape()
     }
 
     /// The obstacle's bounding box.
@@ -108,7 +176,7 @@ fn cone_reading_among<'a>(
         if aabb_distance(&t.aabb, p) >= best {
             continue; // nothing of this obstacle can beat the current reading
         }
-        let proj = t.shape.project_point(&t.pose, p, true);
+        let proj = t.shape.project_point(&t.pose, p);
         if proj.is_inside {
             return (0.0, 0.0);
         }
@@ -126,13 +194,13 @@ fn cone_reading_among<'a>(
             if with_incidence {
                 // The normal only when asked for: the plain cast is what the readings have
                 // always used, so readings stay bit-identical.
-                if let Some(hit) = t.shape.cast_ray_and_get_normal(&t.pose, ray, best, true)
+                if let Some(hit) = t.shape.cast_ray_and_get_normal(&t.pose, ray, best)
                     && hit.time_of_impact < best
                 {
                     best = hit.time_of_impact;
                     incidence = (-hit.normal.dot(ray.dir)).clamp(-1.0, 1.0).abs().acos();
                 }
-            } else if let Some(toi) = t.shape.cast_ray(&t.pose, ray, best, true) {
+            } else if let Some(toi) = t.shape.cast_ray(&t.pose, ray, best) {
                 best = best.min(toi);
             }
         }
@@ -149,7 +217,31 @@ const PRESELECT_ABOVE: usize = 32;
 /// plus the largest sonar offset from the rotation centre) are selected once per ring, so
 /// each cone only examines those.
 pub fn ring_readings(pose: Pose, targets: &[SonarTarget], out: &mut [f64; N_SONARS]) {
-    ring(pose, targets, out, None);
+    ring(pose, targets, &[], out, None);
+}
+
+/// [`ring_readings`] over two sets of targets: the scene's `statics` (pre-selected by
+/// distance as in [`ring_readings`]) and its `movers` where they are now (few: every cone
+/// examines each).
+///
+/// ```
+/// use ibsr_sim::{Pose, sonar::{SonarTarget, ring_readings, ring_readings_with_movers}};
+/// let wall = SonarTarget::new(&ibsr_sim::Obstacle::axis_aligned([2.0, 0.0], [0.1, 4.0]));
+/// let disk = SonarTarget::disk([0.9, 0.0], 0.1);
+/// let (mut alone, mut both) = ([0.0; 16], [0.0; 16]);
+/// ring_readings(Pose::new(0.0, 0.0, 0.0), &[wall.clone()], &mut alone);
+/// ring_readings_with_movers(Pose::new(0.0, 0.0, 0.0), &[wall], &[disk], &mut both);
+/// // Sonars 3 and 4 look ahead (±10°): the wall is out of range, the disk is not.
+/// assert_eq!(alone[3], 1.0);
+/// assert!(both[3] < 0.7 && both[4] < 0.7);
+/// ```
+pub fn ring_readings_with_movers(
+    pose: Pose,
+    statics: &[SonarTarget],
+    movers: &[SonarTarget],
+    out: &mut [f64; N_SONARS],
+) {
+    ring(pose, statics, movers, out, None);
 }
 
 /// [`ring_readings`], and each echo's angle of incidence (rad, as
@@ -160,17 +252,30 @@ pub fn ring_readings_with_incidence(
     out: &mut [f64; N_SONARS],
     incidences: &mut [f64; N_SONARS],
 ) {
-    ring(pose, targets, out, Some(incidences));
+    ring(pose, targets, &[], out, Some(incidences));
+}
+
+/// [`ring_readings_with_incidence`] over the scene's `statics` and its `movers` (as
+/// [`ring_readings_with_movers`]).
+pub fn ring_readings_with_movers_and_incidence(
+    pose: Pose,
+    statics: &[SonarTarget],
+    movers: &[SonarTarget],
+    out: &mut [f64; N_SONARS],
+    incidences: &mut [f64; N_SONARS],
+) {
+    ring(pose, statics, movers, out, Some(incidences));
 }
 
 fn ring(
     pose: Pose,
     targets: &[SonarTarget],
+    movers: &[SonarTarget],
     out: &mut [f64; N_SONARS],
     incidences: Option<&mut [f64; N_SONARS]>,
 ) {
     if targets.len() <= PRESELECT_ABOVE {
-        return ring_among(pose, targets.iter(), out, incidences);
+        return ring_among(pose, targets.iter().chain(movers), out, incidences);
     }
     let offset = SONAR_MOUNTS
         .iter()
@@ -182,7 +287,7 @@ fn ring(
         .iter()
         .filter(|t| aabb_distance(&t.aabb, centre) <= reach)
         .collect();
-    ring_among(pose, near.iter().copied(), out, incidences);
+    ring_among(pose, near.iter().copied().chain(movers), out, incidences);
 }
 
 /// Every cone of the ring over the targets `near`.

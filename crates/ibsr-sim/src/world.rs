@@ -13,6 +13,14 @@
 //!
 //! Rapier allows contacts to overlap by at most its allowed linear error (about 1 mm with
 //! the default parameters); the wall tests bound the penetration depth by 5 mm.
+//!
+//! # Movers
+//! Each of the scene's movers ([`crate::movers`]) is a kinematic, position-based rapier body:
+//! before every rapier step it is given, as its next position, where the clock puts it at the
+//! end of that step ([`Mover::position_at`]), and rapier moves it there, pushing the robot
+//! out of its way (a kinematic body has infinite mass; it passes through walls and other
+//! movers, which are not dynamic). Touching a mover counts as a contact like touching a wall
+//! ([`World::in_contact`]), and the sonar sees movers where they are ([`World::sonar`]).
 
 use std::sync::{Arc, Mutex};
 
@@ -20,6 +28,8 @@ use rapier2d::math::Vector;
 use rapier2d::prelude::{
     ColliderBuilder, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
+
+use crate::movers::{MAX_MOVER_SPEED, Mover};
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
@@ -83,6 +93,8 @@ impl PhysicsConfig {
 pub struct Walls {
     colliders: ColliderSet,
     targets: Arc<[SonarTarget]>,
+    /// The scene's movers: not static, each world builds their bodies ([`World::in_walls`]).
+    movers: Arc<[Mover]>,
     /// The colliders as rectangles, for the crowding check.
     obstacles: Vec<Obstacle>,
     /// Names the scene in errors.
@@ -108,6 +120,7 @@ impl Walls {
         Walls {
             colliders,
             targets: obstacles.iter().map(SonarTarget::new).collect(),
+            movers: scene.movers().into(),
             obstacles,
             origin: format!("scene `{}`", scene.name()),
             uncrowded_at: Mutex::new(Vec::new()),
@@ -143,6 +156,7 @@ impl std::fmt::Debug for Walls {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Walls")
             .field("n_colliders", &self.targets.len())
+            .field("n_movers", &self.movers.len())
             .finish()
     }
 }
@@ -152,6 +166,11 @@ pub struct World {
     physics: PhysicsWorld,
     robot: RigidBodyHandle,
     targets: Arc<[SonarTarget]>,
+    movers: Arc<[Mover]>,
+    /// The movers' kinematic bodies, in the order of `movers`.
+    mover_bodies: Vec<RigidBodyHandle>,
+    /// The movers where they are now (at `time`), as sonar and contact targets.
+    mover_targets: Vec<SonarTarget>,
     wheels: WheelSpeeds,
     time: f64,
     dt: f64,
@@ -210,9 +229,14 @@ impl World {
         // Speculative contacts: predict contacts as far as any point of the body can travel
         // in one sub-step (the fastest point is a corner of a robot spinning on the spot at
         // full wheel speed), so that the solver sees every wall before reaching it.
-        let fastest = robot::WHEEL_RADIUS
+        let mut fastest = robot::WHEEL_RADIUS
             * robot::MAX_WHEEL_SPEED
             * (1.0 + 2.0 * robot::turning_radius() / robot::WHEEL_BASE);
+        if !walls.movers.is_empty() {
+            // A mover and the robot close in at up to the sum of their speeds. (Only with
+            // movers: scenes without them keep the contacts, and trajectories, they had.)
+            fastest += MAX_MOVER_SPEED;
+        }
         physics
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
@@ -240,10 +264,23 @@ impl World {
             .density(0.0)
             .friction(0.0);
         let (robot, _) = physics.insert(body, collider);
+        let mover_bodies = walls
+            .movers
+            .iter()
+            .map(|m| {
+                let (pose, shape) = m.shape_at(0.0);
+                let body = RigidBodyBuilder::kinematic_position_based().pose(pose);
+                let collider = ColliderBuilder::new(shape).friction(0.0);
+                physics.insert(body, collider).0
+            })
+            .collect();
         Ok(World {
             physics,
             robot,
             targets: Arc::clone(&walls.targets),
+            mover_targets: walls.movers.iter().map(|m| m.sonar_target(0.0)).collect(),
+            movers: Arc::clone(&walls.movers),
+            mover_bodies,
             wheels: WheelSpeeds::default(),
             time: 0.0,
             dt: config.dt,
@@ -294,26 +331,42 @@ impl World {
         let max_turn = n * (MAX_ROTATION_PER_STEP / n).atan();
         let parts = ((omega.abs() * self.dt / max_turn).ceil() as usize).max(1);
         let mut touched = false;
+        let end = self.time + self.dt;
         if parts == 1 {
-            self.rapier_step(v, omega, self.dt);
+            self.rapier_step(v, omega, self.dt, end);
         } else {
             let h = self.dt / parts as f64;
             self.physics.integration_parameters.dt = h as f32;
             for k in 0..parts {
-                self.rapier_step(v, omega, h);
+                let t = if k + 1 < parts {
+                    self.time + (k + 1) as f64 * h
+                } else {
+                    end
+                };
+                self.rapier_step(v, omega, h, t);
                 if k + 1 < parts {
                     touched |= self.in_contact();
                 }
             }
             self.physics.integration_parameters.dt = self.dt as f32;
         }
-        self.time += self.dt;
+        self.time = end;
         touched | self.in_contact()
     }
 
     /// One rapier step of length `h` (the integration parameters' `dt`) at body velocities
-    /// `(v, ω)`.
-    fn rapier_step(&mut self, v: f64, omega: f64, h: f64) {
+    /// `(v, ω)`, ending at simulated time `end` (s), where the movers are taken to.
+    fn rapier_step(&mut self, v: f64, omega: f64, h: f64, end: f64) {
+        for ((m, &handle), target) in self
+            .movers
+            .iter()
+            .zip(&self.mover_bodies)
+            .zip(&mut self.mover_targets)
+        {
+            let (pose, _) = m.shape_at(end);
+            self.physics.bodies[handle].set_next_kinematic_position(pose);
+            *target = m.sonar_target(end);
+        }
         let body = &mut self.physics.bodies[self.robot];
         let theta = f64::from(body.rotation().angle());
         // Rapier moves the body along a straight chord per sub-step. Aim the chord at where
@@ -340,16 +393,17 @@ impl World {
         self.physics.step();
     }
 
-    /// Whether the robot's body touches a wall: lies within [`CONTACT_DISTANCE`] of it (or,
-    /// within rapier's tolerance, overlaps it). Computed with parry distance queries, since
-    /// the narrow phase also reports speculative contacts that are not touching yet.
+    /// Whether the robot's body touches a wall or a mover (where it is now): lies within
+    /// [`CONTACT_DISTANCE`] of it (or, within rapier's tolerance, overlaps it). Computed with
+    /// parry distance queries, since the narrow phase also reports speculative contacts that
+    /// are not touching yet.
     pub fn in_contact(&self) -> bool {
         let pose = self.pose();
         let body_pose = crate::shapes::body_pose(pose);
         let body = crate::shapes::body_cuboid();
         let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
         let centre = body_pose.translation;
-        self.targets.iter().any(|t| {
+        self.targets.iter().chain(&self.mover_targets).any(|t| {
             sonar::aabb_distance(t.aabb(), centre) <= reach
                 && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
                     .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
@@ -357,9 +411,10 @@ impl World {
         })
     }
 
-    /// All 16 sonar readings (m), noise-free.
+    /// All 16 sonar readings (m), noise-free, of the walls and of the movers where they are
+    /// now.
     pub fn sonar(&self, out: &mut [f64; N_SONARS]) {
-        sonar::ring_readings(self.pose(), &self.targets, out);
+        sonar::ring_readings_with_movers(self.pose(), &self.targets, &self.mover_targets, out);
     }
 
     /// All 16 sonar readings (m), noise-free, and each echo's angle of incidence (rad; see
@@ -369,12 +424,36 @@ impl World {
         out: &mut [f64; N_SONARS],
         incidences: &mut [f64; N_SONARS],
     ) {
-        sonar::ring_readings_with_incidence(self.pose(), &self.targets, out, incidences);
+        sonar::ring_readings_with_movers_and_incidence(
+            self.pose(),
+            &self.targets,
+            &self.mover_targets,
+            out,
+            incidences,
+        );
     }
 
     /// The static colliders as sonar targets.
     pub fn targets(&self) -> &[SonarTarget] {
         &self.targets
+    }
+
+    /// The scene's movers.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
+    }
+
+    /// The movers' centres now (at [`World::time`]), in the order of [`World::movers`]: the
+    /// positions of their rapier bodies, which follow the clock ([`Mover::position_at`]) to
+    /// single precision.
+    pub fn mover_positions(&self) -> Vec<[f64; 2]> {
+        self.mover_bodies
+            .iter()
+            .map(|&h| {
+                let p = self.physics.bodies[h].translation();
+                [f64::from(p.x), f64::from(p.y)]
+            })
+            .collect()
     }
 
     /// The underlying rapier world (read-only), for users who want other queries.
