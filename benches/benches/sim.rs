@@ -14,8 +14,8 @@
 //! - `vec_step_wheels_50ms/N`: one `VecTask` batch step of N such tasks on rayon's pool
 //!   (all cores), with the time limit of 3600 steps and autoreset;
 //! - `agent_step_grid_dense`: the same grid step in a generated 20 × 20 m scatter scene of
-//!   400 sticks (issue 9 §2; its 10 movers come when movers exist), to compare with
-//!   `agent_step_grid` (target: within 2×);
+//!   400 sticks and 10 movers (issue 9 §2), to compare with `agent_step_grid` (target:
+//!   within 2×);
 //! - `render_maze4x4`: one `rgb_array` frame (scene, robot, cones, trajectory).
 
 use std::hint::black_box;
@@ -125,10 +125,11 @@ fn sim(c: &mut Criterion) {
         height: 20.0,
         density: 0.5, // one stick per m²: 400
         seed: 42,
+        movers: 10,
         ..GenerateOptions::default()
     })
     .unwrap();
-    assert_eq!(dense.obstacles().len(), 400);
+    assert_eq!((dense.obstacles().len(), dense.movers().len()), (400, 10));
     let mut grid = GridTask::new(dense, GridTaskConfig::default()).unwrap();
     task_step(&mut g, "agent_step_grid_dense", &mut grid);
     let mut wheels = WheelsTask::new(maze.clone(), WheelsTaskConfig::default()).unwrap();

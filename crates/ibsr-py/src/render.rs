@@ -125,6 +125,7 @@ pub fn draw(
             robot,
             sonar,
             trajectory,
+            time: 0.0,
         },
     ))
 }

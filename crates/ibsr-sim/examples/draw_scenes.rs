@@ -33,6 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             robot: Some(task.pose()),
             sonar: Some(&sonar),
             trajectory: task.trajectory(),
+            time: task.time(),
         };
         let img = render_rgb(&scene, &RenderOptions::default(), &overlay);
         let path = format!("{dir}/scene_{name}.png");

@@ -227,9 +227,7 @@ impl Mover {
     /// The length (m) of one pass through the waypoints: the closed polygon's perimeter for
     /// [`MoverMode::Loop`], the open polyline's length for [`MoverMode::Bounce`].
     pub fn path_length(&self) -> f64 {
-        self.legs()
-            .map(|(a, b)| (b[0] - a[0]).hypot(b[1] - a[1]))
-            .sum()
+        Track::new(self).length
     }
 
     /// The time (s) after which the motion repeats: `path_length / speed` for a loop, twice
@@ -259,30 +257,7 @@ impl Mover {
     /// assert_eq!(square.position_at(11.0), [2.0, 1.5]); // one lap later
     /// ```
     pub fn position_at(&self, t: f64) -> [f64; 2] {
-        let length = self.path_length();
-        let first = self.waypoints.first().copied().unwrap_or([0.0, 0.0]);
-        if length.is_nan() || length <= 0.0 {
-            return first;
-        }
-        let travelled = self.speed * (t + self.phase);
-        let mut s = match self.mode {
-            MoverMode::Loop => travelled.rem_euclid(length),
-            MoverMode::Bounce => {
-                let s = travelled.rem_euclid(2.0 * length);
-                if s > length { 2.0 * length - s } else { s }
-            }
-        };
-        let mut last = first;
-        for (a, b) in self.legs() {
-            let leg = (b[0] - a[0]).hypot(b[1] - a[1]);
-            if s <= leg && leg > 0.0 {
-                let f = s / leg;
-                return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
-            }
-            s -= leg;
-            last = b;
-        }
-        last // rounding left `s` a hair beyond the path's end
+        Track::new(self).position_at(t)
     }
 
     /// The mover at time `t` as a rectangle, for a box; `None` for a disk.
@@ -305,41 +280,100 @@ impl Mover {
         }
     }
 
-    /// The mover at time `t` as a sonar (and contact) target.
-    pub(crate) fn sonar_target(&self, t: f64) -> crate::sonar::SonarTarget {
+    /// The mover centred on `p`, as a sonar (and contact) target.
+    fn target_at(&self, p: [f64; 2]) -> crate::sonar::SonarTarget {
         match self.shape {
             MoverShape::Box { size, angle_deg } => crate::sonar::SonarTarget::new(&Obstacle {
-                center: self.position_at(t),
+                center: p,
                 size,
                 angle_deg,
             }),
-            MoverShape::Disk { radius } => {
-                crate::sonar::SonarTarget::disk(self.position_at(t), radius)
-            }
+            MoverShape::Disk { radius } => crate::sonar::SonarTarget::disk(p, radius),
         }
     }
 
-    /// The mover's parry shape and pose at time `t` (single precision, like rapier).
-    pub(crate) fn shape_at(
-        &self,
-        t: f64,
-    ) -> (rapier2d::math::Pose, rapier2d::parry::shape::SharedShape) {
+    /// The rapier pose of the mover centred on `p` (single precision, like rapier).
+    fn rapier_pose(&self, p: [f64; 2]) -> rapier2d::math::Pose {
         use rapier2d::math::{Pose as RPose, Vector};
-        use rapier2d::parry::shape::SharedShape;
-        let [x, y] = self.position_at(t);
+        let centre = Vector::new(p[0] as f32, p[1] as f32);
         match self.shape {
-            MoverShape::Box { size, angle_deg } => (
-                RPose::new(
-                    Vector::new(x as f32, y as f32),
-                    angle_deg.to_radians() as f32,
-                ),
-                SharedShape::cuboid(size[0] as f32 / 2.0, size[1] as f32 / 2.0),
-            ),
-            MoverShape::Disk { radius } => (
-                RPose::from_translation(Vector::new(x as f32, y as f32)),
-                SharedShape::ball(radius as f32),
-            ),
+            MoverShape::Box { angle_deg, .. } => RPose::new(centre, angle_deg.to_radians() as f32),
+            MoverShape::Disk { .. } => RPose::from_translation(centre),
         }
+    }
+
+    /// The mover's parry shape (single precision, like rapier).
+    pub(crate) fn parry_shape(&self) -> rapier2d::parry::shape::SharedShape {
+        use rapier2d::parry::shape::SharedShape;
+        match self.shape {
+            MoverShape::Box { size, .. } => {
+                SharedShape::cuboid(size[0] as f32 / 2.0, size[1] as f32 / 2.0)
+            }
+            MoverShape::Disk { radius } => SharedShape::ball(radius as f32),
+        }
+    }
+}
+
+/// A mover's path with the lengths of its legs computed once, for the world's every
+/// sub-step; [`Mover::position_at`] builds one per call, so both give the same bits.
+#[derive(Debug, Clone)]
+pub(crate) struct Track {
+    mover: Mover,
+    /// The legs in travel order (see `Mover::legs`) and their lengths.
+    legs: Vec<([f64; 2], [f64; 2], f64)>,
+    length: f64,
+}
+
+impl Track {
+    pub fn new(mover: &Mover) -> Track {
+        let legs: Vec<_> = mover
+            .legs()
+            .map(|(a, b)| (a, b, (b[0] - a[0]).hypot(b[1] - a[1])))
+            .collect();
+        Track {
+            length: legs.iter().map(|l| l.2).sum(),
+            legs,
+            mover: mover.clone(),
+        }
+    }
+
+    /// See [`Mover::position_at`].
+    pub fn position_at(&self, t: f64) -> [f64; 2] {
+        let m = &self.mover;
+        let length = self.length;
+        let first = m.waypoints.first().copied().unwrap_or([0.0, 0.0]);
+        if length.is_nan() || length <= 0.0 {
+            return first;
+        }
+        let travelled = m.speed * (t + m.phase);
+        let mut s = match m.mode {
+            MoverMode::Loop => travelled.rem_euclid(length),
+            MoverMode::Bounce => {
+                let s = travelled.rem_euclid(2.0 * length);
+                if s > length { 2.0 * length - s } else { s }
+            }
+        };
+        let mut last = first;
+        for &(a, b, leg) in &self.legs {
+            if s <= leg && leg > 0.0 {
+                let f = s / leg;
+                return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            }
+            s -= leg;
+            last = b;
+        }
+        last // rounding left `s` a hair beyond the path's end
+    }
+
+    /// The mover at time `t`: its rapier pose and its sonar (and contact) target.
+    pub fn placed_at(&self, t: f64) -> (rapier2d::math::Pose, crate::sonar::SonarTarget) {
+        let p = self.position_at(t);
+        (self.mover.rapier_pose(p), self.mover.target_at(p))
+    }
+
+    /// The fastest of `tracks` (m/s; 0 without any).
+    pub fn fastest(tracks: &[Track]) -> f64 {
+        tracks.iter().map(|t| t.mover.speed).fold(0.0, f64::max)
     }
 }
 
@@ -441,7 +475,7 @@ pub(crate) fn check(
 
 /// Whether mover `m` at time `t` overlaps the robot's body at `pose`.
 pub(crate) fn overlaps_robot(m: &Mover, t: f64, pose: Pose) -> bool {
-    let (mpose, shape) = m.shape_at(t);
+    let (mpose, shape) = (m.rapier_pose(m.position_at(t)), m.parry_shape());
     rapier2d::parry::query::intersection_test(
         &crate::shapes::body_pose(pose),
         &crate::shapes::body_cuboid(),

@@ -307,6 +307,7 @@ impl Navigation {
                 robot: Some(self.world.pose()),
                 sonar: Some(self.sonar()),
                 trajectory: self.trajectory(),
+                time: self.world.time(),
             },
         )
     }

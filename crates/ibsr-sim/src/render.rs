@@ -1,5 +1,5 @@
-//! Pictures of a scene: walls, start, goal, cells, the robot with its 16 sonar cones, and a
-//! trajectory, drawn into an RGB8 buffer (fast enough to call every frame, as Gymnasium's
+//! Pictures of a scene: walls, start, goal, cells, movers (at a given time, with their
+//! paths), the robot with its 16 sonar cones, and a trajectory, drawn into an RGB8 buffer (fast enough to call every frame, as Gymnasium's
 //! `render_mode="rgb_array"` does) and saved as PNG.
 
 use std::path::Path;
@@ -95,6 +95,9 @@ pub struct Overlay<'a> {
     pub sonar: Option<&'a [f64; N_SONARS]>,
     /// A path of positions.
     pub trajectory: &'a [[f64; 2]],
+    /// The simulated time (s) at which the scene's movers are drawn (their paths are drawn
+    /// as thin lines); 0 by default, where a scene file puts them.
+    pub time: f64,
 }
 
 const WHITE: [u8; 3] = [255, 255, 255];
@@ -106,6 +109,8 @@ const START: [u8; 3] = [40, 90, 200];
 const ROBOT: [u8; 3] = [200, 60, 40];
 const SONAR: [u8; 3] = [250, 200, 40];
 const PATH: [u8; 3] = [230, 120, 20];
+const MOVER: [u8; 3] = [130, 60, 170];
+const MOVER_PATH: [u8; 3] = [205, 185, 225];
 
 struct Canvas {
     img: Image,
@@ -315,6 +320,31 @@ pub fn render_rgb(scene: &Scene, options: &RenderOptions, overlay: &Overlay<'_>)
     cv.disk(scene.goal_position(), 0.05, GOAL, 1.0);
     for o in scene.colliders() {
         cv.fill_convex(&o.corners(), WALL, 1.0);
+    }
+    for m in scene.movers() {
+        let closing = (m.mode == crate::movers::MoverMode::Loop)
+            .then(|| [*m.waypoints.last().unwrap_or(&[0.0; 2]), m.waypoints[0]]);
+        for w in m
+            .waypoints
+            .windows(2)
+            .chain(closing.as_ref().map(|c| &c[..]))
+        {
+            cv.line(w[0], w[1], 1.0, MOVER_PATH);
+        }
+    }
+    for m in scene.movers() {
+        let time = if overlay.time.is_finite() {
+            overlay.time
+        } else {
+            0.0
+        };
+        match (m.shape, m.box_at(time)) {
+            (_, Some(b)) => cv.fill_convex(&b.corners(), MOVER, 1.0),
+            (crate::movers::MoverShape::Disk { radius }, None) => {
+                cv.disk(m.position_at(time), radius, MOVER, 1.0)
+            }
+            (crate::movers::MoverShape::Box { .. }, None) => {}
+        }
     }
     if options.show_start {
         let s = scene.start_pose();

@@ -102,6 +102,12 @@ impl SonarTarget {
         }
     }
 
+    /// The centre `[x, y]` of the target's shape (m, single precision).
+    pub fn centre(&self) -> [f64; 2] {
+        let t = self.pose.translation;
+        [f64::from(t.x), f64::from(t.y)]
+    }
+
     /// The obstacle's pose.
     pub(crate) fn pose(&self) -> &RPose {
         &self.pose

@@ -21,15 +21,23 @@
 //! out of its way (a kinematic body has infinite mass; it passes through walls and other
 //! movers, which are not dynamic). Touching a mover counts as a contact like touching a wall
 //! ([`World::in_contact`]), and the sonar sees movers where they are ([`World::sonar`]).
+//!
+//! A mover's collider is enabled only while the mover is near the robot (within the reach of
+//! both bodies plus twice what they can close in on each other in a sub-step, see
+//! `World::mover_reach`): a mover farther away cannot touch the robot before the next
+//! sub-step, and a disabled collider costs rapier's broad phase nothing (a moving enabled one
+//! is re-inserted into its tree every few sub-steps, which costs more than the rest of the
+//! mover's work). The body itself follows the clock all the time.
 
 use std::sync::{Arc, Mutex};
 
 use rapier2d::math::Vector;
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder,
+    RigidBodyHandle,
 };
 
-use crate::movers::{MAX_MOVER_SPEED, Mover};
+use crate::movers::{Mover, Track};
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
@@ -95,6 +103,8 @@ pub struct Walls {
     targets: Arc<[SonarTarget]>,
     /// The scene's movers: not static, each world builds their bodies ([`World::in_walls`]).
     movers: Arc<[Mover]>,
+    /// Their paths, prepared once.
+    tracks: Arc<[Track]>,
     /// The colliders as rectangles, for the crowding check.
     obstacles: Vec<Obstacle>,
     /// Names the scene in errors.
@@ -121,6 +131,7 @@ impl Walls {
             colliders,
             targets: obstacles.iter().map(SonarTarget::new).collect(),
             movers: scene.movers().into(),
+            tracks: scene.movers().iter().map(Track::new).collect(),
             obstacles,
             origin: format!("scene `{}`", scene.name()),
             uncrowded_at: Mutex::new(Vec::new()),
@@ -167,8 +178,12 @@ pub struct World {
     robot: RigidBodyHandle,
     targets: Arc<[SonarTarget]>,
     movers: Arc<[Mover]>,
-    /// The movers' kinematic bodies, in the order of `movers`.
-    mover_bodies: Vec<RigidBodyHandle>,
+    tracks: Arc<[Track]>,
+    /// The movers' kinematic bodies and their colliders, in the order of `movers`.
+    mover_bodies: Vec<(RigidBodyHandle, ColliderHandle)>,
+    /// How far (m) beyond the robot's and a mover's bounding disks the mover's collider is
+    /// enabled.
+    mover_margin: f64,
     /// The movers where they are now (at `time`), as sonar and contact targets.
     mover_targets: Vec<SonarTarget>,
     wheels: WheelSpeeds,
@@ -232,11 +247,13 @@ impl World {
         let mut fastest = robot::WHEEL_RADIUS
             * robot::MAX_WHEEL_SPEED
             * (1.0 + 2.0 * robot::turning_radius() / robot::WHEEL_BASE);
-        if !walls.movers.is_empty() {
-            // A mover and the robot close in at up to the sum of their speeds. (Only with
-            // movers: scenes without them keep the contacts, and trajectories, they had.)
-            fastest += MAX_MOVER_SPEED;
-        }
+        // A mover and the robot close in at up to the sum of their speeds (the fastest
+        // mover's is 0 without movers: those scenes keep the contacts they always had).
+        fastest += Track::fastest(&walls.tracks);
+        // Twice what the robot and a mover can close in on each other in a sub-step, plus
+        // the prediction distance: a collider enabled at this distance is in rapier's broad
+        // phase well before the bodies can touch.
+        let mover_margin = 2.0 * fastest * config.dt + 1.2 * fastest * config.dt + 0.05;
         physics
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
@@ -264,23 +281,28 @@ impl World {
             .density(0.0)
             .friction(0.0);
         let (robot, _) = physics.insert(body, collider);
-        let mover_bodies = walls
-            .movers
-            .iter()
-            .map(|m| {
-                let (pose, shape) = m.shape_at(0.0);
-                let body = RigidBodyBuilder::kinematic_position_based().pose(pose);
-                let collider = ColliderBuilder::new(shape).friction(0.0);
-                physics.insert(body, collider).0
-            })
-            .collect();
+        let mut mover_bodies = Vec::with_capacity(walls.movers.len());
+        let mut mover_targets = Vec::with_capacity(walls.movers.len());
+        for (m, track) in walls.movers.iter().zip(walls.tracks.iter()) {
+            let (mpose, target) = track.placed_at(0.0);
+            let near =
+                Self::mover_is_near(pose.position(), m, track.position_at(0.0), mover_margin);
+            let body = RigidBodyBuilder::kinematic_position_based().pose(mpose);
+            let collider = ColliderBuilder::new(m.parry_shape())
+                .friction(0.0)
+                .enabled(near);
+            mover_bodies.push(physics.insert(body, collider));
+            mover_targets.push(target);
+        }
         Ok(World {
             physics,
             robot,
             targets: Arc::clone(&walls.targets),
-            mover_targets: walls.movers.iter().map(|m| m.sonar_target(0.0)).collect(),
+            mover_targets,
             movers: Arc::clone(&walls.movers),
+            tracks: Arc::clone(&walls.tracks),
             mover_bodies,
+            mover_margin,
             wheels: WheelSpeeds::default(),
             time: 0.0,
             dt: config.dt,
@@ -333,17 +355,17 @@ impl World {
         let mut touched = false;
         let end = self.time + self.dt;
         if parts == 1 {
-            self.rapier_step(v, omega, self.dt, end);
+            self.rapier_step(v, omega, self.dt, [self.time, end]);
         } else {
             let h = self.dt / parts as f64;
             self.physics.integration_parameters.dt = h as f32;
+            let time = self.time;
+            let at = |k: usize| {
+                if k < parts { time + k as f64 * h } else { end }
+            };
             for k in 0..parts {
-                let t = if k + 1 < parts {
-                    self.time + (k + 1) as f64 * h
-                } else {
-                    end
-                };
-                self.rapier_step(v, omega, h, t);
+                let span = [at(k), at(k + 1)];
+                self.rapier_step(v, omega, h, span);
                 if k + 1 < parts {
                     touched |= self.in_contact();
                 }
@@ -355,17 +377,35 @@ impl World {
     }
 
     /// One rapier step of length `h` (the integration parameters' `dt`) at body velocities
-    /// `(v, ω)`, ending at simulated time `end` (s), where the movers are taken to.
-    fn rapier_step(&mut self, v: f64, omega: f64, h: f64, end: f64) {
-        for ((m, &handle), target) in self
+    /// `(v, ω)`, from simulated time `start` to `end` (s), where the movers are taken to.
+    fn rapier_step(&mut self, v: f64, omega: f64, h: f64, [start, end]: [f64; 2]) {
+        let robot_at = self.pose().position();
+        for (((m, track), &(body, collider)), target) in self
             .movers
             .iter()
+            .zip(self.tracks.iter())
             .zip(&self.mover_bodies)
             .zip(&mut self.mover_targets)
         {
-            let (pose, _) = m.shape_at(end);
-            self.physics.bodies[handle].set_next_kinematic_position(pose);
-            *target = m.sonar_target(end);
+            let (pose, placed) = track.placed_at(end);
+            let near = Self::mover_is_near(robot_at, m, placed.centre(), self.mover_margin);
+            *target = placed;
+            let enabled = self.physics.colliders[collider].is_enabled();
+            if !near {
+                if enabled {
+                    self.physics.colliders[collider].set_enabled(false);
+                }
+                // A body whose collider is disabled stays put: moving it would make rapier
+                // refit its whole tree every step.
+                continue;
+            }
+            let body = &mut self.physics.bodies[body];
+            if !enabled {
+                // Back near the robot: put the body where the clock has it now, then move it.
+                body.set_position(track.placed_at(start).0, true);
+                self.physics.colliders[collider].set_enabled(true);
+            }
+            body.set_next_kinematic_position(pose);
         }
         let body = &mut self.physics.bodies[self.robot];
         let theta = f64::from(body.rotation().angle());
@@ -391,6 +431,13 @@ impl World {
         let angvel = (omega * h / n).tan() * n / h;
         body.set_angvel(angvel as f32, true);
         self.physics.step();
+    }
+
+    /// Whether mover `m` centred on `at` lies within `margin` (m) of the robot's reach from
+    /// `robot_at` (its rotation centre).
+    fn mover_is_near(robot_at: [f64; 2], m: &Mover, at: [f64; 2], margin: f64) -> bool {
+        let reach = robot::turning_radius() + m.bounding_radius() + margin;
+        (at[0] - robot_at[0]).hypot(at[1] - robot_at[1]) <= reach
     }
 
     /// Whether the robot's body touches a wall or a mover (where it is now): lies within
@@ -443,17 +490,12 @@ impl World {
         &self.movers
     }
 
-    /// The movers' centres now (at [`World::time`]), in the order of [`World::movers`]: the
-    /// positions of their rapier bodies, which follow the clock ([`Mover::position_at`]) to
-    /// single precision.
+    /// The movers' centres now (at [`World::time`]), in the order of [`World::movers`], as
+    /// the sonar and the contact test see them: the clock's positions
+    /// ([`Mover::position_at`]) in single precision. (Their rapier bodies are there too while
+    /// near the robot; farther away a body waits where it was, see the module documentation.)
     pub fn mover_positions(&self) -> Vec<[f64; 2]> {
-        self.mover_bodies
-            .iter()
-            .map(|&h| {
-                let p = self.physics.bodies[h].translation();
-                [f64::from(p.x), f64::from(p.y)]
-            })
-            .collect()
+        self.mover_targets.iter().map(SonarTarget::centre).collect()
     }
 
     /// The underlying rapier world (read-only), for users who want other queries.

@@ -658,3 +658,103 @@ fn runs_with_movers_are_bit_identical_by_seed() {
     let still = Scene::new(parts, "no movers").unwrap();
     assert_ne!(a, run_bits(&still, 400));
 }
+
+#[test]
+fn generated_movers_keep_clear_of_start_goal_and_walls_and_leave_the_layout_alone() {
+    for kind in SceneKind::ALL {
+        let options = GenerateOptions {
+            kind,
+            width: 10.0,
+            height: 8.0,
+            density: 0.5,
+            seed: 11,
+            movers: 5,
+            mover_speed: 0.3,
+            ..GenerateOptions::default()
+        };
+        let scene = generate(&options).unwrap();
+        let plain = generate(&GenerateOptions {
+            movers: 0,
+            ..options.clone()
+        })
+        .unwrap();
+        assert_eq!(scene.obstacles(), plain.obstacles(), "{kind}");
+        assert_eq!(scene.movers().len(), 5);
+        let colliders = scene.colliders();
+        let ends = [scene.start_pose().position(), scene.goal_position()];
+        for m in scene.movers() {
+            assert_eq!(m.speed, 0.3);
+            let reach = m.bounding_radius();
+            // Sampled over a period: never near the start or goal, never in a wall.
+            for k in 0..=400 {
+                let p = m.position_at(m.period() * k as f64 / 400.0);
+                for e in ends {
+                    assert!((p[0] - e[0]).hypot(p[1] - e[1]) >= reach + 0.6 - 1e-9);
+                }
+                for o in &colliders {
+                    assert!(
+                        common::distance_to_rect(p, o) >= reach - 1e-9,
+                        "{kind} {p:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_generator_mover_options_name_the_option() {
+    let base = GenerateOptions::default();
+    for (options, name) in [
+        (
+            GenerateOptions {
+                movers: MAX_MOVERS + 1,
+                ..base.clone()
+            },
+            "movers",
+        ),
+        (
+            GenerateOptions {
+                movers: 1,
+                mover_speed: 0.0,
+                ..base.clone()
+            },
+            "mover_speed",
+        ),
+        (
+            GenerateOptions {
+                movers: 1,
+                mover_speed: f64::NAN,
+                ..base.clone()
+            },
+            "mover_speed",
+        ),
+        (
+            GenerateOptions {
+                movers: 1,
+                mover_speed: MAX_MOVER_SPEED * 1.01,
+                ..base.clone()
+            },
+            "mover_speed",
+        ),
+    ] {
+        match generate(&options) {
+            Err(SimError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{options:?}: {other:?}"),
+        }
+    }
+    // More movers than a tiny cluttered area has room for: a clear error, not a hang.
+    let crowded = GenerateOptions {
+        width: 2.0,
+        height: 2.0,
+        movers: 3,
+        ..base
+    };
+    match generate(&crowded) {
+        Err(SimError::InvalidParameter { name, expected, .. }) => {
+            assert_eq!(name, "movers");
+            assert!(expected.contains("fewer movers"), "{expected}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -26,6 +26,7 @@ fn walls_goal_robot_and_free_space_are_drawn_where_they_are() {
             robot: Some(robot),
             sonar: Some(&sonar),
             trajectory: &[],
+            time: 0.0,
         },
     );
     assert_eq!((img.width, img.height), (424, 424));
@@ -121,4 +122,44 @@ fn issue_render_of_an_unvalidated_scene_panicked() {
         };
         assert!(Scene::new(parts, "in code").is_err(), "{width} x {height}");
     }
+}
+
+#[test]
+fn movers_are_drawn_where_the_clock_puts_them() {
+    // A 0.3 m disk bouncing east along y = 2.25 from x = 2.5 at 0.5 m/s, on the maze's open
+    // middle row: at t = 0 at x = 2.5, at t = 1 at x = 3.0.
+    let mut parts = Scene::builtin("maze4x4").unwrap().into_parts();
+    parts.movers.push(ibsr_sim::Mover {
+        shape: ibsr_sim::MoverShape::Disk { radius: 0.15 },
+        waypoints: vec![[2.5, 2.25], [3.5, 2.25]],
+        speed: 0.5,
+        mode: ibsr_sim::MoverMode::Bounce,
+        phase: 0.0,
+    });
+    let scene = Scene::new(parts, "moving maze").unwrap();
+    let opts = RenderOptions {
+        show_cells: false,
+        ..RenderOptions::default()
+    };
+    let draw = |time: f64| {
+        render_rgb(
+            &scene,
+            &opts,
+            &Overlay {
+                time,
+                ..Overlay::default()
+            },
+        )
+    };
+    let purple = |c: [u8; 3]| c[2] > c[1] + 50 && c[0] > c[1] + 30;
+    let (at_start, at_one) = (draw(0.0), draw(1.0));
+    let (x0, y) = px([2.5, 2.25], 4.0);
+    let (x1, _) = px([3.0, 2.25], 4.0);
+    assert!(purple(at_start.pixel(x0, y).unwrap()));
+    assert!(!purple(at_start.pixel(x1, y).unwrap()));
+    assert!(purple(at_one.pixel(x1, y).unwrap()));
+    assert!(!purple(at_one.pixel(x0, y).unwrap()));
+    // Outside the path and the disk: still white.
+    let (xf, yf) = px([2.5, 2.75], 4.0);
+    assert_eq!(at_one.pixel(xf, yf).unwrap(), [255, 255, 255]);
 }
