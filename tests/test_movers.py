@@ -4,6 +4,7 @@
 (docs/design.md §5.3)."""
 
 import math
+import re
 
 import gymnasium
 import numpy as np

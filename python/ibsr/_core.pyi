@@ -352,7 +352,7 @@ class Scene:
     def obstacles(self) -> list[dict[str, Any]]: ...
     @property
     def movers(self) -> list[dict[str, Any]]:
-        """Moving obstacles: shape (``radius`` or ``size``/``angle_deg``), waypoints, speed, mode, phase."""
+        """Moving obstacles: shape and size, waypoints, speed, mode (loop/bounce), phase."""
     def mover_positions(self, t: float) -> list[tuple[float, float]]:
         """Every mover's centre at simulated time ``t`` (s), in the order of ``movers``."""
     @property
