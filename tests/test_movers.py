@@ -1,7 +1,7 @@
 """Moving obstacles from Python: ``[[movers]]`` in scene files, ``Scene.movers`` and
 ``Scene.mover_positions``, ``Scene.generate(..., movers=N)`` and ``ibsr scenes generate
 --movers``, collisions with a mover in a task, and the Gymnasium envs on a scene with movers
-(docs/design.md §5.3)."""
+(docs/design.md §5.1)."""
 
 import math
 import re
@@ -204,3 +204,18 @@ def test_envs_on_a_scene_with_movers_pass_check_env(task):
     check_env(env.unwrapped)
     frame = env.unwrapped.render()
     assert frame.ndim == 3 and frame.shape[2] == 3
+
+
+def test_scene_render_draws_movers_at_the_given_time():
+    # The disk (radius 0.2 m) starts at (4, 2) and is 1 m west after 2 s.
+    scene = ibsr.Scene.from_toml(OPEN + DISK)
+
+    def pixel(frame, x, y):  # 100 px/m, 12 px margin, y up
+        return tuple(frame[int(12 + (4.0 - y) * 100), int(12 + x * 100)])
+
+    at_start, later = scene.render(show_cells=False), scene.render(show_cells=False, time=2.0)
+    purple = (130, 60, 170)
+    assert pixel(at_start, 4.0, 2.0) == purple and pixel(at_start, 3.0, 2.0) != purple
+    assert pixel(later, 3.0, 2.0) == purple and pixel(later, 4.0, 2.0) != purple
+    with pytest.raises(ibsr.InvalidParameterError, match="`time`"):
+        scene.render(time=-1.0)

@@ -317,6 +317,7 @@ class Scene:
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
+        time: float = 0.0,
     ) -> _Frame:
         """The scene (and optional robot, sonar cones, trajectory) as an RGB uint8 frame."""
     def save_png(
@@ -330,6 +331,7 @@ class Scene:
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
+        time: float = 0.0,
     ) -> None:
         """Writes ``render(...)`` as a PNG file, atomically (e.g. a run's trajectory)."""
     @property

@@ -387,6 +387,7 @@ pub fn render_task(task: &AnyTask, options: &ibsr_sim::RenderOptions) -> PyResul
                 Some(ibsr_sim::Pose::new(x, y, 0.0)),
                 None,
                 &[],
+                0.0, // the grid world has no clock: movers where they start
             )?
         }
     })

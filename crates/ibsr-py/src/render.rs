@@ -111,6 +111,7 @@ pub fn draw(
     robot: Option<Pose>,
     sonar: Option<&[f64; ibsr_sim::robot::N_SONARS]>,
     trajectory: &[[f64; 2]],
+    time: f64,
 ) -> PyResult<Image> {
     if sonar.is_some() && robot.is_none() {
         return Err(new_err(
@@ -125,7 +126,7 @@ pub fn draw(
             robot,
             sonar,
             trajectory,
-            time: 0.0,
+            time,
         },
     ))
 }

@@ -299,14 +299,15 @@ impl PyScene {
         Ok(Self::from(Scene::from_ros_map(&yaml_path, &options).py()?))
     }
 
-    /// Draws the scene (walls, start, goal, cells) as a (height, width, 3) uint8 array, with
-    /// an optional ``robot`` pose ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and
-    /// a ``trajectory`` of (k, 2) positions.
+    /// Draws the scene (walls, start, goal, cells, movers at simulated time ``time`` with
+    /// their paths) as a (height, width, 3) uint8 array, with an optional ``robot`` pose
+    /// ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and a ``trajectory`` of (k, 2)
+    /// positions.
     #[pyo3(signature = (
         *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0, margin = Int::Value(12),
-        show_cells = true, show_start = true
+        show_cells = true, show_start = true, time = 0.0
     ),
-    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True, time=0.0)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
@@ -319,6 +320,7 @@ impl PyScene {
         margin: Int,
         show_cells: bool,
         show_start: bool,
+        time: f64,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         let image = self.draw(
             robot,
@@ -328,6 +330,7 @@ impl PyScene {
             margin,
             show_cells,
             show_start,
+            time,
         )?;
         render::image_to_numpy(py, image)
     }
@@ -335,9 +338,9 @@ impl PyScene {
     /// Writes the picture of ``render`` (same arguments) as a PNG file, atomically.
     #[pyo3(signature = (
         path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = 100.0,
-        margin = Int::Value(12), show_cells = true, show_start = true
+        margin = Int::Value(12), show_cells = true, show_start = true, time = 0.0
     ),
-    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=100.0, margin=12, show_cells=True, show_start=True, time=0.0)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn save_png(
@@ -350,6 +353,7 @@ impl PyScene {
         margin: Int,
         show_cells: bool,
         show_start: bool,
+        time: f64,
     ) -> PyResult<()> {
         let image = self.draw(
             robot,
@@ -359,6 +363,7 @@ impl PyScene {
             margin,
             show_cells,
             show_start,
+            time,
         )?;
         image
             .save_png(&path)
@@ -391,12 +396,28 @@ impl PyScene {
         margin: Int,
         show_cells: bool,
         show_start: bool,
+        time: f64,
     ) -> PyResult<ibsr_sim::Image> {
         let options = render::options(pixels_per_metre, margin, show_cells, show_start)?;
         let robot = render::pose(robot)?;
         let sonar = render::sonar(sonar)?;
         let trajectory = render::trajectory(trajectory)?;
-        render::draw(&self.inner, &options, robot, sonar.as_ref(), &trajectory)
+        if !(time.is_finite() && time >= 0.0) {
+            return Err(ibsr_sim::SimError::invalid(
+                "time",
+                time,
+                "must be a finite number >= 0 (s)",
+            ))
+            .py();
+        }
+        render::draw(
+            &self.inner,
+            &options,
+            robot,
+            sonar.as_ref(),
+            &trajectory,
+            time,
+        )
     }
 }
 

@@ -1,4 +1,4 @@
-//! Moving obstacles (`[[movers]]` in a scene file, docs/design.md §5.3): a box or a disk that
+//! Moving obstacles (`[[movers]]` in a scene file, docs/design.md §5.1): a box or a disk that
 //! travels along waypoints at a constant speed, and where it is at simulated time `t`.
 //!
 //! A mover's position is a pure function of the clock ([`Mover::position_at`]), not state

@@ -6,7 +6,7 @@
 mod common;
 
 use ibsr_core::{Env, Rng};
-use ibsr_sim::movers::{MAX_MOVER_SPEED, MAX_MOVERS, MAX_PHASE, MAX_WAYPOINTS};
+use ibsr_sim::movers::{MAX_MOVER_SPEED, MAX_MOVERS, MAX_WAYPOINTS};
 use ibsr_sim::robot::{BODY_LENGTH, BODY_OFFSET, MAX_WHEEL_SPEED, SONAR_MOUNTS, WHEEL_RADIUS};
 use ibsr_sim::{
     GenerateOptions, Mover, MoverMode, MoverShape, PenaltyCount, PhysicsConfig, RewardConfig,
