@@ -219,3 +219,25 @@ def test_scene_render_draws_movers_at_the_given_time():
     assert pixel(later, 3.0, 2.0) == purple and pixel(later, 4.0, 2.0) != purple
     with pytest.raises(ibsr.InvalidParameterError, match="`time`"):
         scene.render(time=-1.0)
+
+
+def test_env_rollouts_with_movers_are_identical_by_seed():
+    scene = ibsr.Scene.generate("scatter", 8.0, 8.0, 0.2, 1, movers=4)
+    actions = np.random.default_rng(0).integers(0, 9, size=200).tolist()
+
+    def rollout(env, seed):
+        obs, info = env.reset(seed=seed)
+        trace = [(obs, info["pose"])]
+        for a in actions:
+            obs, reward, terminated, truncated, info = env.step(a)
+            trace.append((obs, reward, info["pose"], info["sonar"].tolist(), info["collision"]))
+            if terminated:
+                obs, info = env.reset(seed=seed + 1)
+        return trace
+
+    env = gymnasium.make("ibsr/Maze4x4Wheels-v0", scene=scene, noise={"range_std": 0.02})
+    first = rollout(env, 5)
+    rollout(env, 6)
+    assert rollout(env, 5) == first
+    fresh = gymnasium.make("ibsr/Maze4x4Wheels-v0", scene=scene, noise={"range_std": 0.02})
+    assert rollout(fresh, 5) == first
