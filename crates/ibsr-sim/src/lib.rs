@@ -9,8 +9,9 @@
 //!   ([`sonar`]); [`Walls`]: a scene's static colliders, built once and shared by its worlds.
 //! - [`Scene`]: TOML scene files, validated once when built ([`SceneParts`]), the built-in
 //!   `maze4x4` and `scatter6x6`, ROS `map_server` maps ([`rosmap`]), generated `scatter`,
-//!   `maze` and `office` scenes ([`generate()`], checked by [`passability`]); [`CellGrid`]:
-//!   the scene at the cell level.
+//!   `maze` and `office` scenes ([`generate()`], checked by [`passability`]), moving
+//!   obstacles that follow the clock ([`movers`]: kinematic bodies the sonar sees and the
+//!   robot collides with); [`CellGrid`]: the scene at the cell level.
 //! - [`GridTask`] and [`WheelsTask`]: the two tasks (docs/design.md §6), configured by
 //!   [`GridTaskConfig`] / [`WheelsTaskConfig`] ([`TaskConfig`]: serde, JSON overrides);
 //!   rewards in [`reward`].

@@ -22,12 +22,16 @@
 //! movers, which are not dynamic). Touching a mover counts as a contact like touching a wall
 //! ([`World::in_contact`]), and the sonar sees movers where they are ([`World::sonar`]).
 //!
-//! A mover's collider is enabled only while the mover is near the robot (within the reach of
-//! both bodies plus twice what they can close in on each other in a sub-step, see
-//! `World::mover_reach`): a mover farther away cannot touch the robot before the next
-//! sub-step, and a disabled collider costs rapier's broad phase nothing (a moving enabled one
-//! is re-inserted into its tree every few sub-steps, which costs more than the rest of the
-//! mover's work). The body itself follows the clock all the time.
+//! A mover's collider is enabled only while the mover is near the robot: within the robot's
+//! and the mover's bounding disks plus 3.2 times the distance the two can close in one
+//! sub-step, plus 5 cm (twice the closing distance, and the prediction distance, with room to
+//! spare). A mover farther away cannot touch the robot before the next sub-step, and a
+//! disabled collider costs rapier's broad phase nothing, whereas a moving enabled one is
+//! re-inserted into its tree every few sub-steps (for 10 movers in a 400-stick scene, more
+//! than the rest of a step). While its collider is disabled a mover's body waits where it
+//! was (moving it would make rapier refit its whole tree every step); when the mover comes
+//! near again its body is put where the clock has it and moves on. The sonar and the contact
+//! test always see every mover at the clock's position.
 
 use std::sync::{Arc, Mutex};
 

@@ -1,7 +1,7 @@
 //! Moving obstacles (`[[movers]]`): their motion against closed-form positions, the scene
 //! file's fields and every bad value, the world's kinematic bodies (a mover pushes the robot
 //! and its contact is counted and rewarded), the sonar's readings of disks and boxes at known
-//! times, and bit-identical runs.
+//! times, bit-identical runs, and a fuzz campaign over random movers.
 
 mod common;
 
@@ -756,5 +756,91 @@ fn bad_generator_mover_options_name_the_option() {
             assert!(expected.contains("fewer movers"), "{expected}");
         }
         other => panic!("{other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------- fuzzing
+
+/// A number, mostly in `[lo, hi)`, sometimes one no field accepts or one at a limit.
+fn number(lo: f64, hi: f64) -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        10 => lo..hi,
+        1 => proptest::sample::select(vec![
+            f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0, 0.0, 1e-7, 2.4, 2.5, 1e6, 1e300,
+        ]),
+    ]
+}
+
+fn mover() -> impl proptest::strategy::Strategy<Value = Mover> {
+    use proptest::prelude::*;
+    let shape = prop_oneof![
+        number(0.0, 0.5).prop_map(|radius| MoverShape::Disk { radius }),
+        (number(0.0, 0.8), number(0.0, 0.8), number(-90.0, 90.0)).prop_map(|(w, h, a)| {
+            MoverShape::Box {
+                size: [w, h],
+                angle_deg: a,
+            }
+        }),
+    ];
+    let waypoint = (number(0.0, 4.0), number(0.0, 4.0)).prop_map(|(x, y)| [x, y]);
+    (
+        shape,
+        prop::collection::vec(waypoint, 1..5),
+        number(0.0, 2.4),
+        any::<bool>(),
+        number(0.0, 20.0),
+    )
+        .prop_map(|(shape, waypoints, speed, bounce, phase)| Mover {
+            shape,
+            waypoints,
+            speed,
+            mode: if bounce {
+                MoverMode::Bounce
+            } else {
+                MoverMode::Loop
+            },
+            phase,
+        })
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 1500,
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Whatever the movers, a scene is valid or a field error naming a mover, and a valid
+    /// one simulates without a panic: finite poses, readings in [0, 1], movers in the area.
+    #[test]
+    fn random_movers_are_valid_or_a_named_error_and_simulate(
+        movers in proptest::collection::vec(mover(), 1..4),
+        wheels in proptest::collection::vec((-13.0f64..13.0, -13.0f64..13.0), 10),
+    ) {
+        let mut parts = Scene::builtin("maze4x4").unwrap().into_parts();
+        parts.movers = movers;
+        let scene = match Scene::new(parts, "fuzz") {
+            Ok(scene) => scene,
+            Err(SimError::InvalidField { field, .. }) => {
+                proptest::prop_assert!(field.starts_with("movers["), "{}", field);
+                return Ok(());
+            }
+            Err(e) => panic!("untyped error {e:?}"),
+        };
+        proptest::prop_assert_eq!(&Scene::from_toml_str(&scene.to_toml(), "again").unwrap(), &scene);
+        let mut world = World::new(&scene, &PhysicsConfig::default()).unwrap();
+        let mut readings = [0.0; 16];
+        for (l, r) in wheels {
+            world.step(WheelSpeeds::new(l, r));
+            let p = world.pose();
+            proptest::prop_assert!(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite());
+            world.sonar(&mut readings);
+            proptest::prop_assert!(readings.iter().all(|r| (0.0..=1.0).contains(r)));
+            for q in world.mover_positions() {
+                proptest::prop_assert!((-1e-4..=4.0 + 1e-4).contains(&q[0]));
+                proptest::prop_assert!((-1e-4..=4.0 + 1e-4).contains(&q[1]));
+            }
+        }
     }
 }
