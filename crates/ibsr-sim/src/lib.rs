@@ -69,6 +69,7 @@ pub mod scene;
 mod shapes;
 pub mod sonar;
 mod statics;
+mod target_grid;
 pub mod task;
 pub mod vec_task;
 pub mod wheels_task;

@@ -16,6 +16,7 @@ use crate::error::{Result, SimError};
 use crate::pose::Pose;
 use crate::robot::{N_SONARS, SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
 use crate::scene::Obstacle;
+use crate::target_grid::TargetGrid;
 use ibsr_core::Rng;
 
 /// The shape of a sonar target: a box (walls, obstacles, box movers) or a disk (disk
@@ -280,6 +281,20 @@ fn ring(
     out: &mut [f64; N_SONARS],
     incidences: Option<&mut [f64; N_SONARS]>,
 ) {
+    ring_indexed(pose, targets, None, movers, out, incidences);
+}
+
+/// [`ring`] with the static targets' grid, if the scene has one (the pre-selection then
+/// examines the targets of the cells in reach, in the same order as a scan: the same
+/// readings, bit for bit).
+pub(crate) fn ring_indexed(
+    pose: Pose,
+    targets: &[SonarTarget],
+    grid: Option<&TargetGrid>,
+    movers: &[SonarTarget],
+    out: &mut [f64; N_SONARS],
+    incidences: Option<&mut [f64; N_SONARS]>,
+) {
     if targets.len() <= PRESELECT_ABOVE {
         return ring_among(pose, targets.iter().chain(movers), out, incidences);
     }
@@ -289,10 +304,19 @@ fn ring(
         .fold(0.0, f64::max);
     let reach = (SONAR_RANGE + offset + 1e-3) as f32;
     let centre = Vector::new(pose.x as f32, pose.y as f32);
-    let near: Vec<&SonarTarget> = targets
-        .iter()
-        .filter(|t| aabb_distance(&t.aabb, centre) <= reach)
-        .collect();
+    let in_reach = |t: &&SonarTarget| aabb_distance(&t.aabb, centre) <= reach;
+    let near: Vec<&SonarTarget> = match grid {
+        Some(grid) => {
+            let mut candidates = Vec::new();
+            grid.near(centre, reach, &mut candidates);
+            candidates
+                .iter()
+                .map(|&k| &targets[k])
+                .filter(in_reach)
+                .collect()
+        }
+        None => targets.iter().filter(in_reach).collect(),
+    };
     ring_among(pose, near.iter().copied().chain(movers), out, incidences);
 }
 

@@ -48,6 +48,7 @@ use crate::pose::Pose;
 use crate::robot::{self, N_SONARS, WheelSpeeds};
 use crate::scene::{Obstacle, Scene};
 use crate::sonar::{self, SonarTarget};
+use crate::target_grid::TargetGrid;
 
 /// How close (m) the body must come to a wall to count as touching it.
 pub const CONTACT_DISTANCE: f64 = 0.005;
@@ -105,6 +106,8 @@ impl PhysicsConfig {
 pub struct Walls {
     colliders: ColliderSet,
     targets: Arc<[SonarTarget]>,
+    /// The targets' grid, for scenes with many of them ([`TargetGrid::new`]).
+    grid: Option<Arc<TargetGrid>>,
     /// The scene's movers: not static, each world builds their bodies ([`World::in_walls`]).
     movers: Arc<[Mover]>,
     /// Their paths, prepared once.
@@ -131,9 +134,11 @@ impl Walls {
                     .friction(0.0),
             );
         }
+        let targets: Arc<[SonarTarget]> = obstacles.iter().map(SonarTarget::new).collect();
         Walls {
             colliders,
-            targets: obstacles.iter().map(SonarTarget::new).collect(),
+            grid: TargetGrid::new(&targets).map(Arc::new),
+            targets,
             movers: scene.movers().into(),
             tracks: scene.movers().iter().map(Track::new).collect(),
             obstacles,
@@ -181,6 +186,7 @@ pub struct World {
     physics: PhysicsWorld,
     robot: RigidBodyHandle,
     targets: Arc<[SonarTarget]>,
+    grid: Option<Arc<TargetGrid>>,
     movers: Arc<[Mover]>,
     tracks: Arc<[Track]>,
     /// The movers' kinematic bodies and their colliders, in the order of `movers`.
@@ -302,6 +308,7 @@ impl World {
             physics,
             robot,
             targets: Arc::clone(&walls.targets),
+            grid: walls.grid.clone(),
             mover_targets,
             movers: Arc::clone(&walls.movers),
             tracks: Arc::clone(&walls.tracks),
@@ -454,18 +461,30 @@ impl World {
         let body = crate::shapes::body_cuboid();
         let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
         let centre = body_pose.translation;
-        self.targets.iter().chain(&self.mover_targets).any(|t| {
+        let touches = |t: &SonarTarget| {
             sonar::aabb_distance(t.aabb(), centre) <= reach
                 && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
                     .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
                     .unwrap_or(false)
-        })
+        };
+        let statics = match &self.grid {
+            Some(grid) => grid.any_near(centre, reach, |k| touches(&self.targets[k])),
+            None => self.targets.iter().any(touches),
+        };
+        statics || self.mover_targets.iter().any(touches)
     }
 
     /// All 16 sonar readings (m), noise-free, of the walls and of the movers where they are
     /// now.
     pub fn sonar(&self, out: &mut [f64; N_SONARS]) {
-        sonar::ring_readings_with_movers(self.pose(), &self.targets, &self.mover_targets, out);
+        sonar::ring_indexed(
+            self.pose(),
+            &self.targets,
+            self.grid.as_deref(),
+            &self.mover_targets,
+            out,
+            None,
+        );
     }
 
     /// All 16 sonar readings (m), noise-free, and each echo's angle of incidence (rad; see
@@ -475,12 +494,13 @@ impl World {
         out: &mut [f64; N_SONARS],
         incidences: &mut [f64; N_SONARS],
     ) {
-        sonar::ring_readings_with_movers_and_incidence(
+        sonar::ring_indexed(
             self.pose(),
             &self.targets,
+            self.grid.as_deref(),
             &self.mover_targets,
             out,
-            incidences,
+            Some(incidences),
         );
     }
 

@@ -844,3 +844,35 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn the_indexed_sonar_of_a_dense_scene_reads_what_a_scan_reads_bit_for_bit() {
+    use ibsr_sim::sonar::{ring_readings, ring_readings_with_incidence};
+    let scene = generate(&GenerateOptions {
+        kind: SceneKind::Scatter,
+        width: 20.0,
+        height: 20.0,
+        density: 0.5,
+        seed: 42,
+        ..GenerateOptions::default()
+    })
+    .unwrap();
+    let mut rng = Rng::new(1);
+    let (mut indexed, mut scanned) = ([0.0; 16], [0.0; 16]);
+    let (mut inc_indexed, mut inc_scanned) = ([0.0; 16], [0.0; 16]);
+    for _ in 0..300 {
+        let pose = ibsr_sim::Pose::new(
+            0.5 + rng.uniform() * 19.0,
+            0.5 + rng.uniform() * 19.0,
+            rng.uniform() * 6.3,
+        );
+        let world = World::with_robot_at(&scene, &PhysicsConfig::default(), pose).unwrap();
+        let pose = world.pose(); // in rapier's single precision
+        world.sonar(&mut indexed);
+        ring_readings(pose, world.targets(), &mut scanned);
+        assert_eq!(indexed.map(f64::to_bits), scanned.map(f64::to_bits));
+        world.sonar_with_incidence(&mut indexed, &mut inc_indexed);
+        ring_readings_with_incidence(pose, world.targets(), &mut scanned, &mut inc_scanned);
+        assert_eq!(inc_indexed.map(f64::to_bits), inc_scanned.map(f64::to_bits));
+    }
+}
