@@ -229,7 +229,7 @@ def test_env_rollouts_with_movers_are_identical_by_seed():
         obs, info = env.reset(seed=seed)
         trace = [(obs, info["pose"])]
         for a in actions:
-            obs, reward, terminated, truncated, info = env.step(a)
+            obs, reward, terminated, _truncated, info = env.step(a)
             trace.append((obs, reward, info["pose"], info["sonar"].tolist(), info["collision"]))
             if terminated:
                 obs, info = env.reset(seed=seed + 1)
