@@ -289,6 +289,8 @@ class Scene:
         *,
         cell_size: float = 0.5,
         reserve_route: bool = True,
+        movers: int = 0,
+        mover_speed: float = 0.4,
     ) -> Scene: ...
     @staticmethod
     def generated_kinds() -> list[str]: ...
@@ -315,6 +317,7 @@ class Scene:
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
+        time: float = 0.0,
     ) -> _Frame:
         """The scene (and optional robot, sonar cones, trajectory) as an RGB uint8 frame."""
     def save_png(
@@ -328,6 +331,7 @@ class Scene:
         margin: int = 12,
         show_cells: bool = True,
         show_start: bool = True,
+        time: float = 0.0,
     ) -> None:
         """Writes ``render(...)`` as a PNG file, atomically (e.g. a run's trajectory)."""
     @property
@@ -348,6 +352,11 @@ class Scene:
     def goal(self) -> tuple[float, float, float]: ...
     @property
     def obstacles(self) -> list[dict[str, Any]]: ...
+    @property
+    def movers(self) -> list[dict[str, Any]]:
+        """Moving obstacles: shape and size, waypoints, speed, mode (loop/bounce), phase."""
+    def mover_positions(self, t: float) -> list[tuple[float, float]]:
+        """Every mover's centre at simulated time ``t`` (s), in the order of ``movers``."""
     @property
     def colliders(self) -> list[dict[str, Any]]: ...
     @property

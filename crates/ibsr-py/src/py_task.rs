@@ -413,6 +413,7 @@ pub fn render_task(
                 Some(ibsr_sim::Pose::new(x, y, 0.0)),
                 None,
                 &[],
+                0.0, // the grid world has no clock: movers where they start
             )
         }
     }

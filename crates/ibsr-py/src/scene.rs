@@ -110,14 +110,20 @@ impl PyScene {
     /// the same arguments. Every generated scene has a route for the robot's disk from start
     /// to goal; raises InvalidParameterError naming a bad argument and SceneError when no
     /// passable layout was found (lower the density).
+    ///
+    /// ``movers`` (an int >= 0) adds that many moving obstacles, disks and boxes moving at
+    /// ``mover_speed`` m/s on random paths clear of the walls, the start and the goal
+    /// (``Scene.movers``); the static layout is the same whatever their number.
     #[staticmethod]
     #[pyo3(
         signature = (
             kind, width, height, density, seed = Seed(0), *, cell_size = Float::of(0.5),
-            reserve_route = Flag::of(true)
+            reserve_route = Flag::of(true), movers = Int::Value(0),
+            mover_speed = Float::of(ibsr_sim::generate::DEFAULT_MOVER_SPEED)
         ),
-        text_signature = "(kind, width, height, density, seed=0, *, cell_size=0.5, reserve_route=True)"
+        text_signature = "(kind, width, height, density, seed=0, *, cell_size=0.5, reserve_route=True, movers=0, mover_speed=0.4)"
     )]
+    #[allow(clippy::too_many_arguments)]
     fn generate(
         kind: Text,
         width: Float,
@@ -126,7 +132,10 @@ impl PyScene {
         seed: Seed,
         cell_size: Float,
         reserve_route: Flag,
+        movers: Int,
+        mover_speed: Float,
     ) -> PyResult<Self> {
+        let movers = crate::convert::count("movers", &movers)?;
         let options = ibsr_sim::GenerateOptions {
             kind: kind.get("kind")?.parse::<ibsr_sim::SceneKind>().py()?,
             width: width.get("width")?,
@@ -135,6 +144,8 @@ impl PyScene {
             seed: seed.0,
             cell_size: cell_size.get("cell_size")?,
             reserve_route: reserve_route.get("reserve_route")?,
+            movers,
+            mover_speed: mover_speed.get("mover_speed")?,
         };
         Ok(Self::from(ibsr_sim::generate(&options).py()?))
     }
@@ -196,6 +207,65 @@ impl PyScene {
         obstacle_dicts(py, self.inner.obstacles())
     }
 
+    /// The moving obstacles as dicts: ``{"shape": "disk", "radius": r, ...}`` or
+    /// ``{"shape": "box", "size": (sx, sy), "angle_deg": a, ...}``, each with
+    /// ``"waypoints"`` (a list of ``(x, y)``), ``"speed"`` (m/s), ``"mode"`` (``"loop"`` or
+    /// ``"bounce"``) and ``"phase"`` (s).
+    #[getter]
+    fn movers<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.inner
+            .movers()
+            .iter()
+            .map(|m| {
+                let d = PyDict::new(py);
+                match m.shape {
+                    ibsr_sim::MoverShape::Box { size, angle_deg } => {
+                        d.set_item("shape", "box")?;
+                        d.set_item("size", (size[0], size[1]))?;
+                        d.set_item("angle_deg", angle_deg)?;
+                    }
+                    ibsr_sim::MoverShape::Disk { radius } => {
+                        d.set_item("shape", "disk")?;
+                        d.set_item("radius", radius)?;
+                    }
+                }
+                let waypoints: Vec<(f64, f64)> = m.waypoints.iter().map(|p| (p[0], p[1])).collect();
+                d.set_item("waypoints", waypoints)?;
+                d.set_item("speed", m.speed)?;
+                let mode = match m.mode {
+                    ibsr_sim::MoverMode::Loop => "loop",
+                    ibsr_sim::MoverMode::Bounce => "bounce",
+                };
+                d.set_item("mode", mode)?;
+                d.set_item("phase", m.phase)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Where every mover's centre is at simulated time ``t`` (s, since the episode's reset):
+    /// a list of ``(x, y)`` in the order of ``movers``. Raises InvalidParameterError for a
+    /// ``t`` that is not a finite number >= 0.
+    fn mover_positions(&self, t: f64) -> PyResult<Vec<(f64, f64)>> {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(ibsr_sim::SimError::invalid(
+                "t",
+                t,
+                "must be a finite number >= 0 (s)",
+            ))
+            .py();
+        }
+        Ok(self
+            .inner
+            .movers()
+            .iter()
+            .map(|m| {
+                let [x, y] = m.position_at(t);
+                (x, y)
+            })
+            .collect())
+    }
+
     /// Every collider (obstacles, then the boundary walls if enclosed), as ``obstacles``.
     #[getter]
     fn colliders<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
@@ -253,17 +323,18 @@ impl PyScene {
         Ok(Self::from(Scene::from_ros_map(&yaml_path, &options).py()?))
     }
 
-    /// Draws the scene (walls, start, goal, cells) as a (height, width, 3) uint8 array, with
-    /// an optional ``robot`` pose ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and
-    /// a ``trajectory`` of (k, 2) positions. ``pixels_per_metre=None`` is 100 px/m, lowered
-    /// for a scene too large for a 2^24-pixel image; a number is that exact scale, at most
-    /// 2000 (``InvalidParameterError`` beyond, or when the image would be too large).
-    /// ``margin`` is at most 1000 pixels.
+    /// Draws the scene (walls, start, goal, cells, movers at simulated time ``time`` with
+    /// their paths) as a (height, width, 3) uint8 array, with an optional ``robot`` pose
+    /// ``(x, y[, theta])``, its 16 ``sonar`` readings as cones, and a ``trajectory`` of (k, 2)
+    /// positions. ``pixels_per_metre=None`` is 100 px/m, lowered for a scene too large for a
+    /// 2^24-pixel image; a number is that exact scale, at most 2000 (``InvalidParameterError``
+    /// beyond, or when the image would be too large). ``margin`` is at most 1000 pixels.
     #[pyo3(signature = (
         *, robot = None, sonar = None, trajectory = None, pixels_per_metre = None,
-        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true)
+        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true),
+        time = Float::of(0.0)
     ),
-    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True, time=0.0)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn render<'py>(
@@ -276,6 +347,7 @@ impl PyScene {
         margin: Int,
         show_cells: Flag,
         show_start: Flag,
+        time: Float,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         let image = self.draw(
             robot,
@@ -285,6 +357,7 @@ impl PyScene {
             margin,
             show_cells,
             show_start,
+            time,
         )?;
         render::image_to_numpy(py, image)
     }
@@ -292,9 +365,10 @@ impl PyScene {
     /// Writes the picture of ``render`` (same arguments) as a PNG file, atomically.
     #[pyo3(signature = (
         path, *, robot = None, sonar = None, trajectory = None, pixels_per_metre = None,
-        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true)
+        margin = Int::Value(12), show_cells = Flag::of(true), show_start = Flag::of(true),
+        time = Float::of(0.0)
     ),
-    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True)"
+    text_signature = "($self, path, *, robot=None, sonar=None, trajectory=None, pixels_per_metre=None, margin=12, show_cells=True, show_start=True, time=0.0)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn save_png(
@@ -307,6 +381,7 @@ impl PyScene {
         margin: Int,
         show_cells: Flag,
         show_start: Flag,
+        time: Float,
     ) -> PyResult<()> {
         let path = path.get("path")?;
         let image = self.draw(
@@ -317,6 +392,7 @@ impl PyScene {
             margin,
             show_cells,
             show_start,
+            time,
         )?;
         image
             .save_png(&path)
@@ -325,11 +401,15 @@ impl PyScene {
 
     fn __repr__(&self) -> String {
         format!(
-            "Scene({:?}, {} x {} m, {} obstacles)",
+            "Scene({:?}, {} x {} m, {} obstacles{})",
             self.name,
             self.width,
             self.height,
-            self.inner.obstacles().len()
+            self.inner.obstacles().len(),
+            match self.inner.movers().len() {
+                0 => String::new(),
+                n => format!(", {n} movers"),
+            }
         )
     }
 }
@@ -345,6 +425,7 @@ impl PyScene {
         margin: Int,
         show_cells: Flag,
         show_start: Flag,
+        time: Float,
     ) -> PyResult<ibsr_sim::Image> {
         let options = render::options(
             &self.inner,
@@ -356,7 +437,23 @@ impl PyScene {
         let robot = render::pose(robot)?;
         let sonar = render::sonar(sonar)?;
         let trajectory = render::trajectory(trajectory)?;
-        render::draw(&self.inner, &options, robot, sonar.as_ref(), &trajectory)
+        let time = time.get("time")?;
+        if !(time.is_finite() && time >= 0.0) {
+            return Err(ibsr_sim::SimError::invalid(
+                "time",
+                time,
+                "must be a finite number >= 0 (s)",
+            ))
+            .py();
+        }
+        render::draw(
+            &self.inner,
+            &options,
+            robot,
+            sonar.as_ref(),
+            &trajectory,
+            time,
+        )
     }
 }
 

@@ -9,8 +9,9 @@
 //!   ([`sonar`]); [`Walls`]: a scene's static colliders, built once and shared by its worlds.
 //! - [`Scene`]: TOML scene files, validated once when built ([`SceneParts`]), the built-in
 //!   `maze4x4` and `scatter6x6`, ROS `map_server` maps ([`rosmap`]), generated `scatter`,
-//!   `maze` and `office` scenes ([`generate()`], checked by [`passability`]); [`CellGrid`]:
-//!   the scene at the cell level.
+//!   `maze` and `office` scenes ([`generate()`], checked by [`passability`]), moving
+//!   obstacles that follow the clock ([`movers`]: kinematic bodies the sonar sees and the
+//!   robot collides with); [`CellGrid`]: the scene at the cell level.
 //! - [`GridTask`] and [`WheelsTask`]: the two tasks (docs/design.md §6), configured by
 //!   [`GridTaskConfig`] / [`WheelsTaskConfig`] ([`TaskConfig`]: serde, JSON overrides);
 //!   rewards in [`reward`].
@@ -52,6 +53,7 @@ pub mod generate;
 pub mod grid_task;
 mod io;
 pub mod localisation;
+pub mod movers;
 mod nav;
 pub mod odometry;
 mod parse_message;
@@ -67,6 +69,7 @@ pub mod scene;
 mod shapes;
 pub mod sonar;
 mod statics;
+mod target_grid;
 pub mod task;
 pub mod vec_task;
 pub mod wheels_task;
@@ -78,6 +81,7 @@ pub use error::{Result, SimError};
 pub use generate::{GenerateOptions, SceneKind, generate};
 pub use grid_task::{GRID_ACTION_NAMES, GoalRegion, GridTask, GridTaskConfig};
 pub use localisation::{Mcl, MclConfig, MclMap};
+pub use movers::{Mover, MoverMode, MoverShape};
 pub use nav::{front_groups, heading_sector};
 pub use odometry::{DeadReckoning, OdometryNoise};
 pub use pose::Pose;

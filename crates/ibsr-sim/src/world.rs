@@ -13,19 +13,42 @@
 //!
 //! Rapier allows contacts to overlap by at most its allowed linear error (about 1 mm with
 //! the default parameters); the wall tests bound the penetration depth by 5 mm.
+//!
+//! # Movers
+//! Each of the scene's movers ([`crate::movers`]) is a kinematic, position-based rapier body:
+//! before every rapier step it is given, as its next position, where the clock puts it at the
+//! end of that step ([`Mover::position_at`]), and rapier moves it there, pushing the robot
+//! out of its way (a kinematic body has infinite mass; it passes through walls and other
+//! movers, which are not dynamic). Touching a mover counts as a contact like touching a wall
+//! ([`World::in_contact`]), and the sonar sees movers where they are ([`World::sonar`]).
+//!
+//! A mover's collider is enabled only while the mover is near the robot: within the robot's
+//! and the mover's bounding disks plus 3.2 times the distance the two can close in one
+//! sub-step, plus 5 cm (twice the closing distance, and the prediction distance, with room to
+//! spare). A mover farther away cannot touch the robot before the next sub-step, and a
+//! disabled collider costs rapier's broad phase nothing, whereas a moving enabled one is
+//! re-inserted into its tree every few sub-steps (for 10 movers in a 400-stick scene, more
+//! than the rest of a step). While its collider is disabled a mover's body waits where it
+//! was (moving it would make rapier refit its whole tree every step); when the mover comes
+//! near again its body is put where the clock has it and moves on. The sonar and the contact
+//! test always see every mover at the clock's position.
 
 use std::sync::{Arc, Mutex};
 
 use rapier2d::math::Vector;
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, ColliderSet, MassProperties, PhysicsWorld, RigidBodyBuilder,
+    RigidBodyHandle,
 };
+
+use crate::movers::{Mover, Track};
 
 use crate::error::{Result, SimError};
 use crate::pose::Pose;
 use crate::robot::{self, N_SONARS, WheelSpeeds};
 use crate::scene::{Obstacle, Scene};
 use crate::sonar::{self, SonarTarget};
+use crate::target_grid::TargetGrid;
 
 /// How close (m) the body must come to a wall to count as touching it.
 pub const CONTACT_DISTANCE: f64 = 0.005;
@@ -83,6 +106,12 @@ impl PhysicsConfig {
 pub struct Walls {
     colliders: ColliderSet,
     targets: Arc<[SonarTarget]>,
+    /// The targets' grid, for scenes with many of them ([`TargetGrid::new`]).
+    grid: Option<Arc<TargetGrid>>,
+    /// The scene's movers: not static, each world builds their bodies ([`World::in_walls`]).
+    movers: Arc<[Mover]>,
+    /// Their paths, prepared once.
+    tracks: Arc<[Track]>,
     /// The colliders as rectangles, for the crowding check.
     obstacles: Vec<Obstacle>,
     /// Names the scene in errors.
@@ -105,9 +134,13 @@ impl Walls {
                     .friction(0.0),
             );
         }
+        let targets: Arc<[SonarTarget]> = obstacles.iter().map(SonarTarget::new).collect();
         Walls {
             colliders,
-            targets: obstacles.iter().map(SonarTarget::new).collect(),
+            grid: TargetGrid::new(&targets).map(Arc::new),
+            targets,
+            movers: scene.movers().into(),
+            tracks: scene.movers().iter().map(Track::new).collect(),
             obstacles,
             origin: format!("scene `{}`", scene.name()),
             uncrowded_at: Mutex::new(Vec::new()),
@@ -143,6 +176,7 @@ impl std::fmt::Debug for Walls {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Walls")
             .field("n_colliders", &self.targets.len())
+            .field("n_movers", &self.movers.len())
             .finish()
     }
 }
@@ -152,6 +186,16 @@ pub struct World {
     physics: PhysicsWorld,
     robot: RigidBodyHandle,
     targets: Arc<[SonarTarget]>,
+    grid: Option<Arc<TargetGrid>>,
+    movers: Arc<[Mover]>,
+    tracks: Arc<[Track]>,
+    /// The movers' kinematic bodies and their colliders, in the order of `movers`.
+    mover_bodies: Vec<(RigidBodyHandle, ColliderHandle)>,
+    /// How far (m) beyond the robot's and a mover's bounding disks the mover's collider is
+    /// enabled.
+    mover_margin: f64,
+    /// The movers where they are now (at `time`), as sonar and contact targets.
+    mover_targets: Vec<SonarTarget>,
     wheels: WheelSpeeds,
     time: f64,
     dt: f64,
@@ -210,9 +254,16 @@ impl World {
         // Speculative contacts: predict contacts as far as any point of the body can travel
         // in one sub-step (the fastest point is a corner of a robot spinning on the spot at
         // full wheel speed), so that the solver sees every wall before reaching it.
-        let fastest = robot::WHEEL_RADIUS
+        let mut fastest = robot::WHEEL_RADIUS
             * robot::MAX_WHEEL_SPEED
             * (1.0 + 2.0 * robot::turning_radius() / robot::WHEEL_BASE);
+        // A mover and the robot close in at up to the sum of their speeds (the fastest
+        // mover's is 0 without movers: those scenes keep the contacts they always had).
+        fastest += Track::fastest(&walls.tracks);
+        // Twice what the robot and a mover can close in on each other in a sub-step, plus
+        // the prediction distance: a collider enabled at this distance is in rapier's broad
+        // phase well before the bodies can touch.
+        let mover_margin = 2.0 * fastest * config.dt + 1.2 * fastest * config.dt + 0.05;
         physics
             .integration_parameters
             .normalized_prediction_distance = (1.2 * fastest * config.dt).max(0.02) as f32;
@@ -240,10 +291,29 @@ impl World {
             .density(0.0)
             .friction(0.0);
         let (robot, _) = physics.insert(body, collider);
+        let mut mover_bodies = Vec::with_capacity(walls.movers.len());
+        let mut mover_targets = Vec::with_capacity(walls.movers.len());
+        for (m, track) in walls.movers.iter().zip(walls.tracks.iter()) {
+            let (mpose, target) = track.placed_at(0.0);
+            let near =
+                Self::mover_is_near(pose.position(), m, track.position_at(0.0), mover_margin);
+            let body = RigidBodyBuilder::kinematic_position_based().pose(mpose);
+            let collider = ColliderBuilder::new(m.parry_shape())
+                .friction(0.0)
+                .enabled(near);
+            mover_bodies.push(physics.insert(body, collider));
+            mover_targets.push(target);
+        }
         Ok(World {
             physics,
             robot,
             targets: Arc::clone(&walls.targets),
+            grid: walls.grid.clone(),
+            mover_targets,
+            movers: Arc::clone(&walls.movers),
+            tracks: Arc::clone(&walls.tracks),
+            mover_bodies,
+            mover_margin,
             wheels: WheelSpeeds::default(),
             time: 0.0,
             dt: config.dt,
@@ -294,26 +364,60 @@ impl World {
         let max_turn = n * (MAX_ROTATION_PER_STEP / n).atan();
         let parts = ((omega.abs() * self.dt / max_turn).ceil() as usize).max(1);
         let mut touched = false;
+        let end = self.time + self.dt;
         if parts == 1 {
-            self.rapier_step(v, omega, self.dt);
+            self.rapier_step(v, omega, self.dt, [self.time, end]);
         } else {
             let h = self.dt / parts as f64;
             self.physics.integration_parameters.dt = h as f32;
+            let time = self.time;
+            let at = |k: usize| {
+                if k < parts { time + k as f64 * h } else { end }
+            };
             for k in 0..parts {
-                self.rapier_step(v, omega, h);
+                let span = [at(k), at(k + 1)];
+                self.rapier_step(v, omega, h, span);
                 if k + 1 < parts {
                     touched |= self.in_contact();
                 }
             }
             self.physics.integration_parameters.dt = self.dt as f32;
         }
-        self.time += self.dt;
+        self.time = end;
         touched | self.in_contact()
     }
 
     /// One rapier step of length `h` (the integration parameters' `dt`) at body velocities
-    /// `(v, ω)`.
-    fn rapier_step(&mut self, v: f64, omega: f64, h: f64) {
+    /// `(v, ω)`, from simulated time `start` to `end` (s), where the movers are taken to.
+    fn rapier_step(&mut self, v: f64, omega: f64, h: f64, [start, end]: [f64; 2]) {
+        let robot_at = self.pose().position();
+        for (((m, track), &(body, collider)), target) in self
+            .movers
+            .iter()
+            .zip(self.tracks.iter())
+            .zip(&self.mover_bodies)
+            .zip(&mut self.mover_targets)
+        {
+            let (pose, placed) = track.placed_at(end);
+            let near = Self::mover_is_near(robot_at, m, placed.centre(), self.mover_margin);
+            *target = placed;
+            let enabled = self.physics.colliders[collider].is_enabled();
+            if !near {
+                if enabled {
+                    self.physics.colliders[collider].set_enabled(false);
+                }
+                // A body whose collider is disabled stays put: moving it would make rapier
+                // refit its whole tree every step.
+                continue;
+            }
+            let body = &mut self.physics.bodies[body];
+            if !enabled {
+                // Back near the robot: put the body where the clock has it now, then move it.
+                body.set_position(track.placed_at(start).0, true);
+                self.physics.colliders[collider].set_enabled(true);
+            }
+            body.set_next_kinematic_position(pose);
+        }
         let body = &mut self.physics.bodies[self.robot];
         let theta = f64::from(body.rotation().angle());
         // Rapier moves the body along a straight chord per sub-step. Aim the chord at where
@@ -340,26 +444,47 @@ impl World {
         self.physics.step();
     }
 
-    /// Whether the robot's body touches a wall: lies within [`CONTACT_DISTANCE`] of it (or,
-    /// within rapier's tolerance, overlaps it). Computed with parry distance queries, since
-    /// the narrow phase also reports speculative contacts that are not touching yet.
+    /// Whether mover `m` centred on `at` lies within `margin` (m) of the robot's reach from
+    /// `robot_at` (its rotation centre).
+    fn mover_is_near(robot_at: [f64; 2], m: &Mover, at: [f64; 2], margin: f64) -> bool {
+        let reach = robot::turning_radius() + m.bounding_radius() + margin;
+        (at[0] - robot_at[0]).hypot(at[1] - robot_at[1]) <= reach
+    }
+
+    /// Whether the robot's body touches a wall or a mover (where it is now): lies within
+    /// [`CONTACT_DISTANCE`] of it (or, within rapier's tolerance, overlaps it). Computed with
+    /// parry distance queries, since the narrow phase also reports speculative contacts that
+    /// are not touching yet.
     pub fn in_contact(&self) -> bool {
         let pose = self.pose();
         let body_pose = crate::shapes::body_pose(pose);
         let body = crate::shapes::body_cuboid();
         let reach = (crate::robot::turning_radius() + CONTACT_DISTANCE) as f32;
         let centre = body_pose.translation;
-        self.targets.iter().any(|t| {
+        let touches = |t: &SonarTarget| {
             sonar::aabb_distance(t.aabb(), centre) <= reach
                 && rapier2d::parry::query::distance(&body_pose, &body, t.pose(), t.shape())
                     .map(|d| f64::from(d.distance) <= CONTACT_DISTANCE)
                     .unwrap_or(false)
-        })
+        };
+        let statics = match &self.grid {
+            Some(grid) => grid.any_near(centre, reach, |k| touches(&self.targets[k])),
+            None => self.targets.iter().any(touches),
+        };
+        statics || self.mover_targets.iter().any(touches)
     }
 
-    /// All 16 sonar readings (m), noise-free.
+    /// All 16 sonar readings (m), noise-free, of the walls and of the movers where they are
+    /// now.
     pub fn sonar(&self, out: &mut [f64; N_SONARS]) {
-        sonar::ring_readings(self.pose(), &self.targets, out);
+        sonar::ring_indexed(
+            self.pose(),
+            &self.targets,
+            self.grid.as_deref(),
+            &self.mover_targets,
+            out,
+            None,
+        );
     }
 
     /// All 16 sonar readings (m), noise-free, and each echo's angle of incidence (rad; see
@@ -369,12 +494,32 @@ impl World {
         out: &mut [f64; N_SONARS],
         incidences: &mut [f64; N_SONARS],
     ) {
-        sonar::ring_readings_with_incidence(self.pose(), &self.targets, out, incidences);
+        sonar::ring_indexed(
+            self.pose(),
+            &self.targets,
+            self.grid.as_deref(),
+            &self.mover_targets,
+            out,
+            Some(incidences),
+        );
     }
 
     /// The static colliders as sonar targets.
     pub fn targets(&self) -> &[SonarTarget] {
         &self.targets
+    }
+
+    /// The scene's movers.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
+    }
+
+    /// The movers' centres now (at [`World::time`]), in the order of [`World::movers`], as
+    /// the sonar and the contact test see them: the clock's positions
+    /// ([`Mover::position_at`]) in single precision. (Their rapier bodies are there too while
+    /// near the robot; farther away a body waits where it was, see the module documentation.)
+    pub fn mover_positions(&self) -> Vec<[f64; 2]> {
+        self.mover_targets.iter().map(SonarTarget::centre).collect()
     }
 
     /// The underlying rapier world (read-only), for users who want other queries.
