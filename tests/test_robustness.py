@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import signal
 import sqlite3
 import subprocess
@@ -23,10 +22,8 @@ from ibsr import _core, experiment
 from ibsr.experiment import RobustnessArgs, RunStore
 from ibsr.experiment.robustness_plan import (
     BASE,
-    FACTORS,
     LEARNERS,
     MOVERS_LEVELS,
-    MOVERS_RUN,
     plan,
 )
 
@@ -71,18 +68,17 @@ def test_the_plan_is_one_factor_at_a_time_around_the_base():
         ("pose_source", "odometry", at(pose_source="odometry", alpha=0.005)),
         ("pose_source", "mcl", at(pose_source="mcl", alpha=0.005)),
         *(("density", d, at(density=d)) for d in (0.05, 0.1, 0.2, 0.3)),
-        *(("movers", n, at(movers=n)) for n in MOVERS_RUN),
+        *(("movers", n, at(movers=n)) for n in (0, 2, 5, 10)),
     ]
     got = [(p.factor, p.level, p.point.describe()) for p in plan()]
     assert got == expected
     assert BASE.describe() == base
-    # The movers levels are the issue's; until the generator has movers only 0 runs.
+    # The movers levels are the issue's.
     assert MOVERS_LEVELS == (0, 2, 5, 10)
-    assert MOVERS_RUN in ((0,), MOVERS_LEVELS)
     # Shared points run once: the base is the truth level and the density 0.1 level, the
     # odometry at 0.005 is shared by two factors.
     distinct = {p.point.key for p in plan()}
-    assert len(distinct) == 5 + 1 + 3 + (len(MOVERS_RUN) - 1) + 1
+    assert len(distinct) == 5 + 1 + 3 + 3 + 1
     assert LEARNERS == ("q-sr", "tosl-qbiassr", "tosl-ibsr", "tosl-ibsr-alpha0")
 
 
@@ -379,12 +375,7 @@ def test_bad_input_is_an_ibsr_error_naming_it_and_creates_nothing(
     assert not out.exists()
 
 
-def test_a_movers_level_this_build_does_not_run_is_refused_by_name(tmp_path):
-    if MOVERS_RUN == MOVERS_LEVELS:
-        # With the generator's movers every level runs: a level outside the list is refused.
-        with pytest.raises(ibsr.ConfigError, match="no level '3'"):
-            experiment.robustness(tiny(tmp_path, level=("movers=3",)), stream=io.StringIO())
-        return
-    with pytest.raises(ibsr.ConfigError, match="movers level 5 is not run by this build"):
-        experiment.robustness(tiny(tmp_path / "x", level=("movers=5",)), stream=io.StringIO())
-    assert math.isfinite(FACTORS["movers"].levels[0])
+def test_a_movers_level_outside_the_list_is_refused_by_name(tmp_path):
+    with pytest.raises(ibsr.ConfigError, match="no level '3'"):
+        experiment.robustness(tiny(tmp_path, level=("movers=3",)), stream=io.StringIO())
+    assert not tmp_path.joinpath("robustness.json").exists()

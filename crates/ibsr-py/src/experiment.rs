@@ -48,7 +48,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::agent::{build_config, train_config};
-use crate::convert::{Flag, Int, Seed, Text, bounded_count, count, dict};
+use crate::convert::{Flag, Int, Seed, Text, bounded_count, dict};
 use crate::errors::{IntoPyResult, build_err, panic_err};
 use crate::errors::{Kind, new_err};
 use crate::limits::MAX_RUNS;

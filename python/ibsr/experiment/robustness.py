@@ -35,8 +35,6 @@ from ibsr.experiment.robustness_plan import (
     BASE,
     FACTORS,
     LEARNERS,
-    MOVERS_LEVELS,
-    MOVERS_RUN,
     PlannedLevel,
     Point,
     generate_scene,
@@ -88,7 +86,6 @@ def study_config(args: RobustnessArgs, planned: Sequence[PlannedLevel]) -> dict[
         "arguments": arguments,
         "task": TASK,
         "base": BASE.describe(),
-        "movers": {"levels": list(MOVERS_LEVELS), "run": list(MOVERS_RUN)},
         "learners": {lr: learner_config(lr) for lr in LEARNERS},
         "plan": [{"factor": p.factor, "level": p.level, "point": p.point.name} for p in planned],
         "factors": {

@@ -32,7 +32,6 @@ __all__ = [
     "LEARNERS",
     "MCL_ALPHA",
     "MOVERS_LEVELS",
-    "MOVERS_RUN",
     "POSE_SOURCES",
     "SCENE_KIND",
     "SCENE_SEED",
@@ -69,10 +68,6 @@ DENSITY_LEVELS = (0.05, 0.1, 0.2, 0.3)
 #: Levels of the number of moving obstacles in the generated scene (``movers=N`` of
 #: ``ibsr.Scene.generate``). The one list of them.
 MOVERS_LEVELS = (0, 2, 5, 10)
-#: !!! UNTIL THE MOVERS WORK IS MERGED: the movers levels this build runs. This build's
-#: ``ibsr.Scene.generate`` has no ``movers`` argument yet, so only the level 0 runs; once it
-#: has, this line becomes ``MOVERS_RUN = MOVERS_LEVELS`` and nothing else changes.
-MOVERS_RUN: tuple[int, ...] = MOVERS_LEVELS[:1]
 
 #: The generated scenes: their kind, area (m) and the one seed of every level.
 SCENE_KIND = "scatter"
@@ -192,7 +187,7 @@ FACTORS: dict[str, Factor] = {
         ),
         Factor(
             "movers",
-            MOVERS_RUN,
+            MOVERS_LEVELS,
             "moving obstacles",
             "moving obstacles in the generated scene",
             lambda n: _replace(movers=int(n)),
@@ -255,11 +250,6 @@ def _level_of(factor: Factor, text: str) -> Any:
                     return level
             except ValueError:
                 break
-    if factor.name == "movers" and text in {str(n) for n in MOVERS_LEVELS}:
-        raise ibsr.ConfigError(
-            f"movers level {text} is not run by this build (ibsr.Scene.generate has no "
-            f"movers yet); the levels run are {', '.join(map(str, factor.levels))}"
-        )
     raise ibsr.ConfigError(
         f"factor {factor.name!r} has no level {text!r}; its levels are "
         + ", ".join(map(str, factor.levels))
@@ -300,9 +290,6 @@ def plan(
 def generate_scene(point: Point) -> ibsr.Scene:
     """The scene of ``point`` (:meth:`Point.scene_options`), by ``ibsr.Scene.generate``."""
     o = point.scene_options()
-    args = (o["kind"], o["width"], o["height"], o["density"], o["seed"])
-    if o["movers"]:
-        # Needs the generator's movers (MOVERS_RUN holds the level 0 alone until then).
-        return ibsr.Scene.generate(*args, movers=o["movers"])  # type: ignore[call-arg]
-    # 0 movers is the generator's default; the level 0 also runs on a build without movers.
-    return ibsr.Scene.generate(*args)
+    return ibsr.Scene.generate(
+        o["kind"], o["width"], o["height"], o["density"], o["seed"], movers=o["movers"]
+    )

@@ -174,7 +174,6 @@ def robustness_document(
         "settings": {k: a[k] for k in ("seed", "runs", "episodes", "steps", "bootstrap")}
         | {"task": config["task"], "goal_mode": "latch", "latch_steps": 5},
         "base": config["base"],
-        "movers": config["movers"],
         "learners": list(config["learners"]),
         "factors": {
             f: {
@@ -242,12 +241,6 @@ def robustness_markdown(doc: Mapping[str, Any]) -> str:
         "interval. The design is docs/robustness.md.",
         "",
     ]
-    if doc["movers"]["run"] != doc["movers"]["levels"]:
-        lines += [
-            f"Moving obstacles: only the levels {doc['movers']['run']} of "
-            f"{doc['movers']['levels']} ran (this build's scene generator has no movers).",
-            "",
-        ]
     n_runs = int(st["runs"])
     for info in doc["factors"].values():
         lines += [f"## {info['label']}", "", f"{info['note']}.", ""]
