@@ -212,19 +212,7 @@ def plot_episode_summary(
         for i, (learner, table) in enumerate(per_episode.items()):
             entries = table[key]
             x = np.arange(1, len(entries) + 1) + (i - (n_learners - 1) / 2) * 0.08
-            m = np.array([_or_nan(e["mean"]) for e in entries])
-            lo = np.array([_or_nan(e["ci95"][0]) for e in entries])
-            hi = np.array([_or_nan(e["ci95"][1]) for e in entries])
-            ax.errorbar(
-                x,
-                m,
-                yerr=[m - lo, hi - m],
-                color=_colour(learner, i),
-                marker="o",
-                ms=4,
-                capsize=3,
-                label=learner,
-            )
+            _interval_line(ax, x, entries, learner, i)
         ax.set_xlabel("episode")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -239,6 +227,30 @@ def plot_episode_summary(
 
 def _or_nan(v: Any) -> float:
     return float("nan") if v is None else float(v)
+
+
+def _interval_line(
+    ax: Any,
+    x: NDArray[np.floating[Any]],
+    summaries: Sequence[Mapping[str, Any]],
+    learner: str,
+    i: int,
+) -> None:
+    """One learner's means at ``x`` with their 95 % intervals as error bars (a missing mean
+    or bound is NaN: a gap in the line)."""
+    m = np.array([_or_nan(s["mean"]) for s in summaries])
+    lo = np.array([_or_nan(s["ci95"][0]) for s in summaries])
+    hi = np.array([_or_nan(s["ci95"][1]) for s in summaries])
+    ax.errorbar(
+        x,
+        m,
+        yerr=[m - lo, hi - m],
+        color=_colour(learner, i),
+        marker="o",
+        ms=4,
+        capsize=3,
+        label=learner,
+    )
 
 
 def plot_trajectories(
@@ -368,19 +380,7 @@ def plot_factor_effects(
         n_learners = max(1, len(panel.learners))
         for i, (learner, summaries) in enumerate(panel.learners.items()):
             x = np.arange(len(summaries)) + (i - (n_learners - 1) / 2) * 0.06
-            m = np.array([_or_nan(s["mean"]) for s in summaries])
-            lo = np.array([_or_nan(s["ci95"][0]) for s in summaries])
-            hi = np.array([_or_nan(s["ci95"][1]) for s in summaries])
-            ax.errorbar(
-                x,
-                m,
-                yerr=[m - lo, hi - m],
-                color=_colour(learner, i),
-                marker="o",
-                ms=4,
-                capsize=3,
-                label=learner,
-            )
+            _interval_line(ax, x, summaries, learner, i)
         if all(s["mean"] is None for line in panel.learners.values() for s in line):
             ax.text(0.5, 0.5, empty, transform=ax.transAxes, ha="center", color="0.4")
         ax.set_xticks(range(len(panel.levels)), panel.levels)

@@ -49,11 +49,11 @@ from ibsr.experiment.reconstructions import (
     unavailable,
 )
 from ibsr.experiment.records import RunArrays
-from ibsr.experiment.settings import PAPER_LEARNERS, ReproduceArgs
-from ibsr.experiment.store import STORE_FILE
+from ibsr.experiment.settings import PAPER_LEARNERS
 from ibsr.experiment.study import (
     backend_for,
     open_store,
+    part_study_args,
     protocol_of,
     recorded_arguments,
     run_study,
@@ -144,7 +144,9 @@ class _Runner:
     ) -> None:
         a = self.args
         n_runs = a.runs or DEFAULT_CLAIM_RUNS[recon.task]
-        rargs = ReproduceArgs(
+        rargs = part_study_args(
+            a,
+            where,
             exp_name=EXPERIMENT,
             seed=a.seed,
             runs=n_runs,
@@ -153,15 +155,6 @@ class _Runner:
             steps=a.steps,
             scenes=tuple(recon.scenes.values()),
             learners=tuple(dict.fromkeys(s.learner for s in specs)),
-            out=str(where),
-            resume=str(where) if (where / STORE_FILE).exists() else None,
-            threads=a.threads,
-            bootstrap=a.bootstrap,
-            no_trajectory=True,
-            no_figures=True,
-            backend=a.backend,
-            ray_address=a.ray_address,
-            chunk_runs=a.chunk_runs,
             **recon.run_options,
         )
         config = {

@@ -48,12 +48,12 @@ from ibsr.experiment.robustness_settings import (
     resolve_robustness_args,
     validate_robustness_args,
 )
-from ibsr.experiment.settings import ReproduceArgs
-from ibsr.experiment.store import STORE_FILE, ConfigMismatchError, config_differences, config_hash
+from ibsr.experiment.store import ConfigMismatchError, config_differences, config_hash
 from ibsr.experiment.study import (
     EXECUTION_OPTIONS,
     make_backend,
     open_store,
+    part_study_args,
     protocol_of,
     recorded_arguments,
     run_study,
@@ -155,7 +155,9 @@ def _run_point(
 ) -> None:
     """Run (or resume) the store of one point: every learner on its scene."""
     assert args.runs is not None  # resolved
-    rargs = ReproduceArgs(
+    rargs = part_study_args(
+        args,
+        where,
         exp_name=EXPERIMENT,
         seed=args.seed,
         runs=args.runs,
@@ -164,15 +166,6 @@ def _run_point(
         steps=args.steps,
         scenes=(scene,),
         learners=LEARNERS,
-        out=str(where),
-        resume=str(where) if (where / STORE_FILE).exists() else None,
-        threads=args.threads,
-        bootstrap=args.bootstrap,
-        no_trajectory=True,
-        no_figures=True,
-        backend=args.backend,
-        ray_address=args.ray_address,
-        chunk_runs=args.chunk_runs,
     )
     specs = [ConditionSpec(scene, TASK, lr) for lr in LEARNERS]
     config = {

@@ -23,7 +23,7 @@ from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.ray_backend import RayBackend
 from ibsr.experiment.settings import BACKENDS, ReproduceArgs, SweepArgs, output_dir
-from ibsr.experiment.store import ConfigMismatchError, RunStore
+from ibsr.experiment.store import STORE_FILE, ConfigMismatchError, RunStore
 from ibsr.experiment.units import Chunk, ConditionSpec, Protocol
 
 __all__ = [
@@ -57,6 +57,26 @@ EXECUTION_OPTIONS = (
 def recorded_arguments(args: ReproduceArgs | SweepArgs) -> dict[str, Any]:
     """The resolved arguments that decide the results (all but :data:`EXECUTION_OPTIONS`)."""
     return {k: v for k, v in dataclasses.asdict(args).items() if k not in EXECUTION_OPTIONS}
+
+
+def part_study_args(parent: Any, where: Path, **fields: Any) -> ReproduceArgs:
+    """The arguments of one store of a study made of several (``ibsr claims``, ``ibsr
+    robustness``): the run-time options of ``parent`` (its threads, bootstrap, backend, Ray
+    address and chunking), the store directory ``where`` (resumed when its store exists), no
+    trajectories and no figures of its own (the study draws them), and ``fields`` (the
+    experiment name, seed, runs, task, protocol, scenes and learners of the store)."""
+    return ReproduceArgs(
+        out=str(where),
+        resume=str(where) if (where / STORE_FILE).exists() else None,
+        threads=parent.threads,
+        bootstrap=parent.bootstrap,
+        no_trajectory=True,
+        no_figures=True,
+        backend=parent.backend,
+        ray_address=parent.ray_address,
+        chunk_runs=parent.chunk_runs,
+        **fields,
+    )
 
 
 def make_backend(
