@@ -179,3 +179,196 @@ fn agents_reject_the_update_and_stay_unchanged() {
         assert!(agent.q().iter().all(|v| v.is_finite()));
     }
 }
+
+/// True online Sarsa(λ) over one-hot features with dense θ and e (van Seijen et al. 2016),
+/// one step at a time, written here independently of the learner.
+struct DenseSarsa {
+    n_actions: usize,
+    /// The largest magnitude the last update wrote: the visited entry takes the values
+    /// `Q + rate · γλ e(x)` and `Q + rate · e'(x)` before its correction (the order in which
+    /// the learner documents its writes), every other entry only its new value.
+    largest_written: f64,
+    alpha: f64,
+    gamma: f64,
+    lambda: f64,
+    theta: Vec<f64>,
+    e: Vec<f64>,
+    q_old: f64,
+}
+
+impl DenseSarsa {
+    /// The table after `st`, without changing `self`.
+    fn next(&self, st: &Step) -> DenseSarsa {
+        let (n, x) = (self.theta.len(), st.state * self.n_actions + st.action);
+        let q = self.theta[x];
+        let q_next = if st.terminal {
+            0.0
+        } else {
+            self.theta[st.next_state * self.n_actions + st.next_action]
+        };
+        let delta = st.reward + self.gamma * q_next - q;
+        let decay = self.gamma * self.lambda;
+        let e_x = self.e[x];
+        let mut e: Vec<f64> = self.e.iter().map(|v| decay * v).collect();
+        e[x] += 1.0 - self.alpha * decay * e_x;
+        let mut theta = self.theta.clone();
+        for i in 0..n {
+            theta[i] += self.alpha * (delta + q - self.q_old) * e[i];
+        }
+        let rate = self.alpha * (delta + q - self.q_old);
+        let passed = [q + rate * (decay * e_x), q + rate * e[x]];
+        theta[x] -= self.alpha * (q - self.q_old);
+        let largest_written = theta
+            .iter()
+            .chain(&passed)
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        DenseSarsa {
+            largest_written,
+            theta,
+            e,
+            q_old: q_next,
+            ..*self
+        }
+    }
+}
+
+/// Random streams mixing small rewards (which build long traces at little cost) with rewards
+/// across the limit's order of magnitude (2^980 to 2^995, either sign), from tables with a
+/// few entries near the limit: each update is accepted exactly when the dense reference's
+/// writes stay within `MAX_ABS_Q`, and then agrees with it; a rejected update leaves the
+/// learner unchanged. The O(1) bounds the learner keeps decide most of these updates, so an
+/// underestimated bound shows as an accepted update that takes a value beyond the limit.
+#[test]
+fn updates_near_the_limit_are_accepted_exactly_when_the_reference_stays_within_it() {
+    let mut rng = ibsr_core::Rng::new(992);
+    let (mut accepted, mut rejected) = (0, 0);
+    let unit = |rng: &mut ibsr_core::Rng| if rng.uniform() < 0.3 { 1.0 } else { rng.uniform() };
+    for _ in 0..600 {
+        let (n_states, n_actions) = (1 + rng.below(5), 1 + rng.below(3));
+        let n = n_states * n_actions;
+        let alpha = if rng.uniform() < 0.3 { 0.1 } else { rng.uniform() };
+        let (gamma, lambda) = (0.5 + unit(&mut rng) / 2.0, unit(&mut rng));
+        let q0: Vec<f64> = (0..n)
+            .map(|_| {
+                if rng.uniform() < 0.3 {
+                    (rng.uniform() - 0.5) * 2.0 * MAX_ABS_Q
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut learner = TrueOnlineSarsa::new(n_states, n_actions, alpha, gamma, lambda)
+            .unwrap()
+            .with_q0(q0.clone())
+            .unwrap();
+        let mut reference = DenseSarsa {
+            n_actions,
+            largest_written: 0.0,
+            alpha,
+            gamma,
+            lambda,
+            theta: q0,
+            e: vec![0.0; n],
+            q_old: 0.0,
+        };
+        let huge_share = rng.uniform();
+        let (mut s, mut a) = (rng.below(n_states), rng.below(n_actions));
+        for _ in 0..80 {
+            let magnitude = if rng.uniform() < huge_share {
+                2f64.powf(980.0 + 15.0 * rng.uniform())
+            } else {
+                rng.uniform()
+            };
+            let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+            let st = Step {
+                state: s,
+                action: a,
+                reward: sign * magnitude,
+                next_state: rng.below(n_states),
+                next_action: rng.below(n_actions),
+                terminal: rng.uniform() < 0.1,
+            };
+            let candidate = reference.next(&st);
+            let largest = candidate.largest_written;
+            // Within rounding of the limit either answer is right: end this stream.
+            if (largest / MAX_ABS_Q - 1.0).abs() < 1e-9 {
+                break;
+            }
+            let before = learner.clone();
+            match learner.update(&st) {
+                Ok(()) => {
+                    assert!(largest < MAX_ABS_Q, "accepted an update to {largest:e}");
+                    let scale = MAX_ABS_Q;
+                    for (got, want) in learner.q().iter().zip(&candidate.theta) {
+                        assert!((got - want).abs() <= 1e-12 * scale, "{got:e} vs {want:e}");
+                    }
+                    reference = candidate;
+                    (s, a) = (st.next_state, st.next_action);
+                    accepted += 1;
+                }
+                Err(e) => {
+                    assert!(largest > MAX_ABS_Q, "refused an update to {largest:e}: {e}");
+                    assert_eq!(learner, before);
+                    rejected += 1;
+                }
+            }
+            // Terminal steps end the episode only sometimes: traces then outlive them.
+            if st.terminal && rng.uniform() < 0.5 {
+                learner.end_episode();
+                reference.e.fill(0.0);
+                reference.q_old = 0.0;
+                (s, a) = (rng.below(n_states), rng.below(n_actions));
+            }
+        }
+    }
+    // Both outcomes are common, so both directions of the check are exercised.
+    assert!(accepted > 5000 && rejected > 2000, "{accepted} accepted, {rejected} rejected");
+}
+
+/// A long trace grows its entry ten times faster than the rate: the learner's O(1) bound on
+/// |Q| must follow that growth, not the rate's. With α = 0.1 and γ = λ = 1, 40 visits to
+/// (0, 0) give it the trace 10 (1 − 0.9^40) ≈ 9.85; a step in state 1 with reward 0.6 · limit
+/// (rate 0.06 · limit) then lifts Q(0, 0) to ≈ 0.59 · limit, and a second with reward
+/// 0.43 · limit (rate 0.043 · limit) would lift it to ≈ 1.01 · limit: the dense reference
+/// says so, and the learner must refuse it. From the 40 visits alone (Q still 0), one step
+/// in state 1 with reward 2 · limit would take Q(1, 0) only to 0.2 · limit but Q(0, 0) to
+/// ≈ 1.97 · limit: refused too.
+#[test]
+fn the_bound_on_q_follows_entries_with_long_traces() {
+    let (alpha, gamma, lambda) = (0.1, 1.0, 1.0);
+    let mut learner = TrueOnlineSarsa::new(2, 1, alpha, gamma, lambda).unwrap();
+    let mut reference = DenseSarsa {
+        n_actions: 1,
+        largest_written: 0.0,
+        alpha,
+        gamma,
+        lambda,
+        theta: vec![0.0; 2],
+        e: vec![0.0; 2],
+        q_old: 0.0,
+    };
+    for st in &[step(0, 0, 0.0, 0, false); 40] {
+        learner.update(st).unwrap();
+        reference = reference.next(st);
+    }
+    let at_once = step(1, 0, 2.0 * MAX_ABS_Q, 1, true);
+    let jump = reference.next(&at_once);
+    assert!(jump.theta[1] < 0.21 * MAX_ABS_Q && jump.theta[0] > 1.9 * MAX_ABS_Q);
+    let mut fresh = learner.clone();
+    assert_rejected_reward(fresh.update(&at_once), 2.0 * MAX_ABS_Q);
+    assert_eq!(fresh, learner);
+    let first = step(1, 0, 0.6 * MAX_ABS_Q, 1, true);
+    learner.update(&first).unwrap();
+    reference = reference.next(&first);
+    assert!((reference.e[0] - 10.0 * (1.0 - 0.9f64.powi(40))).abs() < 1e-12);
+    assert!((learner.trace(0, 0) - reference.e[0]).abs() < 1e-12);
+    assert!((learner.q()[0] / MAX_ABS_Q - 0.59).abs() < 0.01);
+    for (got, want) in learner.q().iter().zip(&reference.theta) {
+        assert!((got - want).abs() <= 1e-12 * MAX_ABS_Q);
+    }
+    let last = step(1, 0, 0.43 * MAX_ABS_Q, 1, true);
+    assert!(reference.next(&last).theta[0] > 1.005 * MAX_ABS_Q);
+    let before = learner.clone();
+    assert_rejected_reward(learner.update(&last), 0.43 * MAX_ABS_Q);
+    assert_eq!(learner, before);
+}
