@@ -2,7 +2,7 @@
 //! bad temperatures, and samples with the right frequencies. LRLE and annealing follow their
 //! formulas on hand-computed sequences.
 
-use ibsr_core::select::{Annealing, Lrle, argmax_random_ties, boltzmann, sample_boltzmann};
+use ibsr_core::select::{Annealing, Lrle, argmax_random_ties, boltzmann, sample, sample_boltzmann};
 use ibsr_core::{Error, Rng};
 use proptest::prelude::*;
 
@@ -146,6 +146,9 @@ fn lrle_window_formula() {
     assert_eq!(Lrle::window_for(0.0, 0.9, 1024), 4);
     assert_eq!(Lrle::window_for(1.0, 1.0, 1024), 256);
     assert_eq!(Lrle::window_for(1.0, 1.0, 8), 4);
+    // γλ that is NaN or negative has no trace lifetime: the smallest window.
+    assert_eq!(Lrle::window_for(f64::NAN, 0.9, 1024), 4);
+    assert_eq!(Lrle::window_for(-0.5, 0.5, 1024), 4);
 }
 
 /// A hand-computed sequence with L = 4, T0 = 1.
@@ -170,8 +173,15 @@ fn lrle_raises_and_resets_exactly() {
     assert_eq!(l.temperature_for(1), 2.0);
     l.record(1, 4.0).unwrap(); // [1, 1, 1, 1], rewards −1, 0, 0, 4: mean 0.75 > 0
     assert_eq!(l.temperature_for(1), 1.0);
+    // Rewards summing to a multiple of L (4 · 1): mean 1 > 0, no raise.
+    for _ in 0..4 {
+        l.record(1, 1.0).unwrap();
+    }
+    assert_eq!(l.temperature_for(1), 1.0);
+    assert_eq!((l.window(), l.t0()), (4, 1.0));
     // The cap at 50.
     let mut l = Lrle::new(8, 49.0).unwrap();
+    assert_eq!((l.window(), l.t0(), l.temperature()), (8, 49.0, 49.0));
     for _ in 0..8 {
         l.record(3, 0.0).unwrap();
     }
@@ -267,6 +277,10 @@ fn subnormal_temperatures_give_the_exact_probabilities() {
         let mut scratch = [0.0; 4];
         sample_boltzmann(&z, t, &mut Rng::new(1), &mut scratch).unwrap();
         assert_eq!(scratch.to_vec(), weights, "T = {t:e}");
+        // Shifted so that the maximum is not 0: (2 − k)·T, weights still e^−k.
+        let shifted: Vec<f64> = (0..4).map(|k| (2 - k) as f64 * t).collect();
+        sample_boltzmann(&shifted, t, &mut Rng::new(1), &mut scratch).unwrap();
+        assert_eq!(scratch.to_vec(), weights, "T = {t:e}");
     }
     // Scores of opposite sign near ±f64::MAX at a subnormal temperature: the difference
     // overflows, the term-by-term form gives weight 0 to the smaller, never NaN.
@@ -280,4 +294,64 @@ fn subnormal_temperatures_give_the_exact_probabilities() {
     let w = (-2.0f64).exp();
     assert!((p2[0] - w / (w + 1.0)).abs() < 1e-15, "{p2:?}");
     assert!((p2[1] - 1.0 / (w + 1.0)).abs() < 1e-15, "{p2:?}");
+}
+
+/// The error for a non-finite score names that score, wherever it stands among finite ones
+/// (the running maxima see four positions at a time: every position of two chunks is tried).
+#[test]
+fn a_non_finite_score_is_named_in_the_error() {
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for at in 0..8 {
+            let mut z = [1.0, -2.0, 3.0, 0.5, -1.0, 2.0, 0.0, 4.0];
+            z[at] = bad;
+            let mut p = [0.0; 8];
+            for err in [
+                boltzmann(&z, 1.0, &mut p).unwrap_err(),
+                sample_boltzmann(&z, 1.0, &mut Rng::new(0), &mut p).unwrap_err(),
+                argmax_random_ties(&z, &mut Rng::new(0)).unwrap_err(),
+            ] {
+                match err {
+                    Error::InvalidParameter { name, value, .. } => {
+                        assert_eq!((name, value), ("scores", bad.to_string()), "at {at}");
+                    }
+                    other => panic!("{other:?}"),
+                }
+            }
+        }
+    }
+}
+
+/// A generator whose next `uniform()` is `bits · 2^-53`: xoshiro256++ outputs
+/// `rotl(s0 + s3, 23) + s0`, so with `s0 = 0` the output is `rotl(s3, 23)`, and `uniform`
+/// keeps its top 53 bits.
+fn rng_drawing(bits: u64) -> Rng {
+    let output = bits << 11;
+    let rng = Rng::from_state([0, 1, 0, output.rotate_right(23)]).unwrap();
+    assert_eq!(rng.clone().uniform(), bits as f64 / (1u64 << 53) as f64);
+    rng
+}
+
+/// `sample` maps `u · total` to the index whose interval `[w_0 + … + w_(i−1), … + w_i)`
+/// holds it: a draw exactly on a boundary belongs to the next weight, and zero weights own
+/// no interval. When rounding leaves the largest draw beyond the last interval
+/// (weights 0.1, 0.2, 0.7 sum to 1 but subtract to a little less), the answer is the last
+/// *positive* weight, never a zero one after it.
+#[test]
+fn sample_intervals_boundaries_and_the_rounding_fallback() {
+    let half = 1u64 << 52;
+    let largest = (1u64 << 53) - 1;
+    assert_eq!(sample(&[0.5, 0.5], &mut rng_drawing(half)), 1);
+    assert_eq!(sample(&[0.5, 0.5], &mut rng_drawing(half - 1)), 0);
+    assert_eq!(sample(&[0.5, 0.0, 0.5], &mut rng_drawing(half)), 2);
+    assert_eq!(sample(&[0.0, 1.0, 0.0], &mut rng_drawing(0)), 1);
+    assert_eq!(sample(&[0.0, 1.0, 0.0], &mut rng_drawing(largest)), 1);
+    // The rounding case, checked here by replaying the subtraction.
+    let w = [0.1, 0.2, 0.7, 0.0];
+    let u = (largest as f64 / (1u64 << 53) as f64) * w.iter().sum::<f64>();
+    assert!(u - 0.1 - 0.2 >= 0.7, "no rounding left over");
+    assert_eq!(sample(&w, &mut rng_drawing(largest)), 2);
+    assert_eq!(
+        sample(&[0.0, 0.1, 0.2, 0.7, 0.0, 0.0], &mut rng_drawing(largest)),
+        3
+    );
 }

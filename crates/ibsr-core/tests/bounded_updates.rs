@@ -242,11 +242,21 @@ impl DenseSarsa {
 fn updates_near_the_limit_are_accepted_exactly_when_the_reference_stays_within_it() {
     let mut rng = ibsr_core::Rng::new(992);
     let (mut accepted, mut rejected) = (0, 0);
-    let unit = |rng: &mut ibsr_core::Rng| if rng.uniform() < 0.3 { 1.0 } else { rng.uniform() };
+    let unit = |rng: &mut ibsr_core::Rng| {
+        if rng.uniform() < 0.3 {
+            1.0
+        } else {
+            rng.uniform()
+        }
+    };
     for _ in 0..600 {
         let (n_states, n_actions) = (1 + rng.below(5), 1 + rng.below(3));
         let n = n_states * n_actions;
-        let alpha = if rng.uniform() < 0.3 { 0.1 } else { rng.uniform() };
+        let alpha = if rng.uniform() < 0.3 {
+            0.1
+        } else {
+            rng.uniform()
+        };
         let (gamma, lambda) = (0.5 + unit(&mut rng) / 2.0, unit(&mut rng));
         let q0: Vec<f64> = (0..n)
             .map(|_| {
@@ -322,7 +332,10 @@ fn updates_near_the_limit_are_accepted_exactly_when_the_reference_stays_within_i
         }
     }
     // Both outcomes are common, so both directions of the check are exercised.
-    assert!(accepted > 5000 && rejected > 2000, "{accepted} accepted, {rejected} rejected");
+    assert!(
+        accepted > 5000 && rejected > 2000,
+        "{accepted} accepted, {rejected} rejected"
+    );
 }
 
 /// A long trace grows its entry ten times faster than the rate: the learner's O(1) bound on

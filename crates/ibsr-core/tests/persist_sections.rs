@@ -291,15 +291,18 @@ fn sections_that_disagree_are_invalid_files_naming_the_section() {
     let cases: [(&Sections, Edit, &str); 27] = [
         // Q-bias marginal sums: one vector too few or too many, a vector one value short or
         // long, a non-finite sum.
-        (&qbiased, |s| drop(s.marginals.pop()), "Q-bias state"),
         (
             &qbiased,
-            |s| s.marginals.push(vec![0.0; 3]),
+            |s| s.marginals.truncate(s.marginals.len() - 1),
             "Q-bias state",
         ),
+        (&qbiased, |s| s.marginals.push(vec![0.0; 3]), "Q-bias state"),
         (
             &qbiased,
-            |s| drop(s.marginals[0].pop()),
+            |s| {
+                let n = s.marginals[0].len();
+                s.marginals[0].truncate(n - 1);
+            },
             "Q-bias state",
         ),
         (&qbiased, |s| s.marginals[1].push(0.0), "Q-bias state"),
@@ -324,11 +327,7 @@ fn sections_that_disagree_are_invalid_files_naming_the_section() {
             |s| s.traces[0].0 = s.q.len() as u64,
             "trace state",
         ),
-        (
-            &qbiased,
-            |s| s.traces[1].0 = s.traces[0].0,
-            "trace state",
-        ),
+        (&qbiased, |s| s.traces[1].0 = s.traces[0].0, "trace state"),
         (&qbiased, |s| s.traces[0].1 = f64::NAN, "trace state"),
         (
             &qbiased,
@@ -340,18 +339,14 @@ fn sections_that_disagree_are_invalid_files_naming_the_section() {
         // Temperature and LRLE window against the selector.
         (&q_sr, |s| s.temperature = 2.0, "temperature state"),
         (&q_sr, |s| s.lrle = vec![(0, 0.0)], "temperature state"),
-        (
-            &qbiased,
-            |s| s.lrle = vec![(0, 0.0); 10_000],
-            "LRLE state",
-        ),
+        (&qbiased, |s| s.lrle = vec![(0, 0.0); 10_000], "LRLE state"),
         (&qbiased, |s| s.lrle[0].1 = f64::NAN, "LRLE state"),
         (&qbiased, |s| s.temperature = -1.0, "LRLE state"),
         (&ibsr, |s| s.lrle = vec![(0, 0.0)], "without LRLE"),
         (&ibsr, |s| s.temperature = 1e9, "annealing state"),
         // Table, shape and RNG.
         (&ibsr, |s| s.q[3] = f64::NAN, "Q table"),
-        (&ibsr, |s| drop(s.q.pop()), "Q table"),
+        (&ibsr, |s| s.q.truncate(s.q.len() - 1), "Q table"),
         (
             &ibsr,
             |s| {
@@ -366,7 +361,10 @@ fn sections_that_disagree_are_invalid_files_naming_the_section() {
         let mut s = base.clone();
         edit(&mut s);
         let what = invalid_file(&encode(&s));
-        assert!(what.contains(section), "case {i}: {what:?} lacks {section:?}");
+        assert!(
+            what.contains(section),
+            "case {i}: {what:?} lacks {section:?}"
+        );
     }
 }
 
@@ -402,7 +400,10 @@ fn counts_are_bounded_by_the_bytes_left() {
         // At the bound the count is taken: the last section's true count fills the file
         // exactly and loads; elsewhere a later read runs out (or fails) instead.
         if at == last {
-            assert_eq!(Agent::from_bytes(&with_count(fits)).unwrap().to_bytes(), seal(body.clone()));
+            assert_eq!(
+                Agent::from_bytes(&with_count(fits)).unwrap().to_bytes(),
+                seal(body.clone())
+            );
         } else {
             let taken = invalid_file(&with_count(fits));
             assert!(!taken.contains("exceeds"), "{field}: {taken}");
@@ -438,5 +439,33 @@ fn the_file_size_limit_is_documented_and_enforced_before_reading() {
             );
         }
         other => panic!("{:?}", other.map(|_| ())),
+    }
+}
+
+/// The header checks at their boundaries: 8 bytes of magic alone, and every length up to
+/// the 20 bytes of magic, version and checksum, are "truncated before the checksum"; from 20
+/// bytes on (re-sealed, so the checksum holds) the file gets as far as the reader, which
+/// finds the configuration length missing, then longer than the bytes left.
+#[test]
+fn headers_shorter_than_magic_version_and_checksum_are_truncated() {
+    let bytes = mid_episode(&AgentConfig::q_sr()).to_bytes();
+    for len in 0..8 {
+        assert!(invalid_file(&bytes[..len]).contains("magic"), "{len}");
+    }
+    for len in 8..20 {
+        let what = invalid_file(&bytes[..len]);
+        assert!(
+            what.contains("truncated before the checksum"),
+            "{len}: {what}"
+        );
+    }
+    for len in 20..48 {
+        let what = invalid_file(&seal(bytes[..len - 8].to_vec()));
+        let expected = if len < 28 {
+            "truncated while reading configuration length"
+        } else {
+            "exceeds the data left"
+        };
+        assert!(what.contains(expected), "{len}: {what}");
     }
 }

@@ -115,6 +115,16 @@ fn large_inputs_use_marginal_sums() {
     let q = vec![0.0; space.n_states() * 2];
     let bias = QBias::new(&space, 2, &q).unwrap();
     assert_eq!(bias.incremental_inputs(), vec![0, 2]);
+    // "At most naive_max_size values" is summed directly: 32 is, 33 is not.
+    let space = StateSpace::new(vec![32, 33, 31]).unwrap();
+    let q = vec![0.0; space.n_states()];
+    let bias = QBias::new(&space, 1, &q).unwrap();
+    assert_eq!(bias.naive_max_size(), 32);
+    assert_eq!(bias.incremental_inputs(), vec![1]);
+    assert!(bias.tracks_changes());
+    let bias = QBias::with_naive_max_size(&space, 1, &q, 33).unwrap();
+    assert_eq!(bias.incremental_inputs(), Vec::<usize>::new());
+    assert!(!bias.tracks_changes());
 }
 
 #[test]
@@ -125,6 +135,19 @@ fn shape_errors() {
     assert!(q_bias(&space, &[0.0; 8], 2, 4, &mut out).is_err());
     assert!(q_bias(&space, &[0.0; 8], 2, 0, &mut [0.0; 3]).is_err());
     assert!(QBias::new(&space, 2, &[0.0; 6]).is_err());
+    // QBias::bias: a wrong output length or a wrong table length, each alone; a bad state.
+    let bias = QBias::new(&space, 2, &[0.0; 8]).unwrap();
+    for (q, out_len) in [(&[0.0; 8][..], 3), (&[0.0; 7][..], 2), (&[0.0; 9][..], 2)] {
+        let mut out = vec![0.0; out_len];
+        match bias.bias(q, 0, &mut out) {
+            Err(ibsr_core::Error::ShapeMismatch { name, .. }) => assert_eq!(name, "out/q"),
+            other => panic!("{other:?}"),
+        }
+    }
+    assert!(matches!(
+        bias.bias(&[0.0; 8], 4, &mut out),
+        Err(ibsr_core::Error::StateOutOfRange { state: 4, .. })
+    ));
 }
 
 /// Many inputs summed by marginals (size-1 inputs under `naive_max_size = 0`) would each need
@@ -147,6 +170,31 @@ fn marginal_structures_are_bounded() {
     let space = StateSpace::new([vec![1 << 26], vec![1; 7]].concat()).unwrap();
     assert!(matches!(
         QBias::with_naive_max_size(&space, 1, &q, 0),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    // The limit itself: one input of 2^28 values and n actions holds 2^28 projection
+    // entries and n sums; n = 3 · 2^28 makes exactly 2^30 = MAX_MARGINAL_ENTRIES (allowed),
+    // one more action exceeds it, and so does a count beyond usize (no overflow).
+    assert_eq!(MAX_MARGINAL_ENTRIES, 1 << 30);
+    let one = StateSpace::new(vec![1 << 28]).unwrap();
+    let at_limit = 3 << 28;
+    assert!(matches!(
+        QBias::with_naive_max_size(&one, at_limit, &q, 0),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    for n_actions in [at_limit + 1, 1 << 40, usize::MAX] {
+        assert!(
+            matches!(
+                QBias::with_naive_max_size(&one, n_actions, &q, 0),
+                Err(Error::InvalidSize(_))
+            ),
+            "{n_actions} actions"
+        );
+    }
+    // An input of exactly naive_max_size values is summed directly and needs no marginal
+    // structure, so it does not count towards the limit.
+    assert!(matches!(
+        QBias::with_naive_max_size(&one, at_limit + 1, &q, 1 << 28),
         Err(Error::ShapeMismatch { .. })
     ));
     // With the default threshold no size-1 input uses marginals.

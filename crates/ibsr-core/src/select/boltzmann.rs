@@ -125,15 +125,11 @@ fn weights(z: &[f64], max: f64, t: f64, out: &mut [f64]) -> f64 {
                 sum += *o;
             }
         } else {
-            // Subnormal T: 1/T = ∞ and 0 · ∞ would be NaN, while 0 / T = 0.
+            // Subnormal T: 1/T = ∞ and 0 · ∞ would be NaN, while 0 / T = 0. A difference
+            // that overflows needs |v| > 2^970, and v/T − max/T is then −∞ like (v − max)/T
+            // itself: no term-by-term form is needed here.
             for (o, &v) in out.iter_mut().zip(z) {
-                let d = v - max;
-                let x = if d == f64::NEG_INFINITY {
-                    v / t - max / t
-                } else {
-                    d / t
-                };
-                *o = x.exp();
+                *o = ((v - max) / t).exp();
                 sum += *o;
             }
         }

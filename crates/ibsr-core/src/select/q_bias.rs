@@ -133,11 +133,11 @@ pub const MAX_MARGINAL_ENTRIES: usize = 4 * crate::space::MAX_TABLE_ENTRIES;
 fn check_marginal_size(space: &StateSpace, n_actions: usize, naive_max_size: usize) -> Result<()> {
     let mut total: usize = 0;
     for &k in space.sizes().iter().filter(|&&k| k > naive_max_size) {
-        // n_states ≤ 2^28 and n_states / k × n_actions ≤ the table: no overflow before the
-        // limit is crossed.
+        // Saturating: `n_actions` is not checked against the table yet (that needs `q`), so
+        // n_states / k × n_actions may exceed usize; any such count is over the limit.
         total = total
             .saturating_add(space.n_states())
-            .saturating_add(space.n_states() / k * n_actions);
+            .saturating_add((space.n_states() / k).saturating_mul(n_actions));
         if total > MAX_MARGINAL_ENTRIES {
             return Err(Error::InvalidSize(format!(
                 "the Q-bias marginal sums of state space {:?} × {n_actions} actions would hold \
