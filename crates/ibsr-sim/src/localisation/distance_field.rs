@@ -40,6 +40,10 @@ pub struct DistanceField {
     inv_resolution: f64,
     nx: usize,
     ny: usize,
+    /// `[nx, ny]` as floats, for the bounds check of [`DistanceField::cell_index_of_units`]:
+    /// converting a `usize` to `f64` takes about eight instructions on x86-64 (there is no
+    /// unsigned conversion before AVX-512), twice per beam endpoint otherwise.
+    extent: [f64; 2],
     max_distance: f64,
     cells: Vec<f32>,
 }
@@ -91,6 +95,7 @@ impl DistanceField {
             inv_resolution: 1.0 / resolution,
             nx,
             ny,
+            extent: [nx as f64, ny as f64],
             max_distance,
             cells,
         })
@@ -151,7 +156,7 @@ impl DistanceField {
     #[inline]
     pub fn cell_index_of_units(&self, u: f64, v: f64) -> Option<usize> {
         // The comparisons also reject NaN.
-        if u >= 0.0 && v >= 0.0 && u < self.nx as f64 && v < self.ny as f64 {
+        if u >= 0.0 && v >= 0.0 && u < self.extent[0] && v < self.extent[1] {
             // Through i32 (the raster has at most 2^24 cells a side): a float-to-usize cast
             // costs several times more, and this is a filter's innermost operation.
             Some(v as i32 as usize * self.nx + u as i32 as usize)
