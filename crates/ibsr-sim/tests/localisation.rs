@@ -459,3 +459,133 @@ fn bad_configuration_is_rejected_by_field_name() {
         serde_json::from_str(r#"{"motion": {"alpha": [0.1, 0, 0, 0]}}"#).unwrap();
     assert_eq!(parsed.motion.alpha, [0.1, 0.0, 0.0, 0.0]);
 }
+
+#[test]
+fn cell_index_of_units_is_the_floor_of_the_coordinates_inside_the_raster() {
+    let (map, w, h) = maze_map();
+    let field = DistanceField::new(&map, w, h, 0.025, 0.5).unwrap();
+    let (nx, ny) = field.shape();
+    // The reference: cell (⌊u⌋, ⌊v⌋) if both are in the raster, none otherwise (NaN, ±∞).
+    let reference = |u: f64, v: f64| {
+        let (i, j) = (u.floor(), v.floor());
+        let inside = (0.0..nx as f64).contains(&i) && (0.0..ny as f64).contains(&j);
+        inside.then(|| j as usize * nx + i as usize)
+    };
+    let (fx, fy) = (nx as f64, ny as f64);
+    let edges = [
+        0.0,
+        -0.0,
+        -1e-300,
+        -0.5,
+        -1.0,
+        1e-300,
+        0.999_999_999_999,
+        fx.next_down(),
+        fx,
+        fy.next_down(),
+        fy,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e12,
+        -1e12,
+    ];
+    let mut rng = Rng::new(7);
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    for &a in &edges {
+        for &b in &edges {
+            points.push((a, b));
+        }
+    }
+    points.extend((0..20_000).map(|_| {
+        (
+            (rng.uniform() * 1.2 - 0.1) * fx,
+            (rng.uniform() * 1.2 - 0.1) * fy,
+        )
+    }));
+    for (u, v) in points {
+        assert_eq!(
+            field.cell_index_of_units(u, v),
+            reference(u, v),
+            "({u}, {v})"
+        );
+    }
+}
+
+#[test]
+fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
+    use ibsr_sim::robot::{N_SONARS, SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
+    let (map, w, h) = maze_map();
+    let targets: Vec<SonarTarget> = map.iter().map(SonarTarget::new).collect();
+    // Near the south-west corner, particles spread widely: some endpoints leave the raster.
+    let truth = Pose::new(0.35, 0.4, 0.7);
+    let mut readings = [0.0; N_SONARS];
+    ring_readings(truth, &targets, &mut readings);
+    readings[5] = f64::NAN; // a missing reading is skipped
+    assert!(readings.iter().filter(|r| **r < SONAR_RANGE).count() >= 4);
+    for arc in 1..=ibsr_sim::localisation::MAX_ARC_POINTS {
+        let config = MclConfig {
+            particles: 300,
+            arc_points: arc,
+            resample_threshold: 0.0, // never: the weights stay observable
+            initial_std_xy: 0.3,
+            initial_std_theta: 1.0,
+            ..MclConfig::default()
+        };
+        let mut mcl = Mcl::new(&map, w, h, config, Some(truth), &mut Rng::new(arc as u64)).unwrap();
+        let particles = mcl.particles().to_vec();
+        mcl.update(&readings, &mut Rng::new(0));
+        assert_eq!(mcl.particles(), &particles[..], "arc {arc}: resampled");
+        // The model written out, one endpoint at a time: arc points of radius r across
+        // each cone in the robot frame (cell units), turned and moved by the particle; a
+        // beam's log-likelihood is its likeliest point's, summed over the beams.
+        let field = mcl.likelihood_field();
+        let scale = 1.0 / field.distances().resolution();
+        let mut beams: Vec<Vec<[f64; 2]>> = Vec::new();
+        for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
+            if !(*r >= 0.0 && *r < SONAR_RANGE) {
+                continue;
+            }
+            beams.push(
+                (0..arc)
+                    .map(|k| {
+                        let offset = if arc == 1 {
+                            0.0
+                        } else {
+                            SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
+                        };
+                        let (s, c) = (m.angle + offset).sin_cos();
+                        [(m.x + r * c) * scale, (m.y + r * s) * scale]
+                    })
+                    .collect(),
+            );
+        }
+        let mut outside = 0;
+        let lls: Vec<f64> = particles
+            .iter()
+            .map(|p| {
+                let (s, c) = p.theta.sin_cos();
+                let [u, v] = field.distances().to_cell_units([p.x, p.y]);
+                let mut sum = 0.0f32;
+                for beam in &beams {
+                    let mut beam_ll = f32::NEG_INFINITY;
+                    for e in beam {
+                        let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
+                        let index = field.distances().cell_index_of_units(eu, ev);
+                        outside += usize::from(index.is_none());
+                        beam_ll = beam_ll.max(field.log_likelihood_of_units(eu, ev));
+                    }
+                    sum += beam_ll;
+                }
+                f64::from(sum)
+            })
+            .collect();
+        assert!(outside > 0, "arc {arc}: no endpoint left the raster");
+        let best = lls.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let n = particles.len() as f64;
+        let mut expected: Vec<f64> = lls.iter().map(|ll| 1.0 / n * (ll - best).exp()).collect();
+        let total: f64 = expected.iter().sum();
+        expected.iter_mut().for_each(|w| *w /= total);
+        assert_eq!(mcl.weights(), &expected[..], "arc {arc}");
+    }
+}

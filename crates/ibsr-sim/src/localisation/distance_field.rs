@@ -157,9 +157,12 @@ impl DistanceField {
     pub fn cell_index_of_units(&self, u: f64, v: f64) -> Option<usize> {
         // The comparisons also reject NaN.
         if u >= 0.0 && v >= 0.0 && u < self.extent[0] && v < self.extent[1] {
-            // Through i32 (the raster has at most 2^24 cells a side): a float-to-usize cast
-            // costs several times more, and this is a filter's innermost operation.
-            Some(v as i32 as usize * self.nx + u as i32 as usize)
+            // SAFETY: `u` and `v` are in `[0, nx)` and `[0, ny)`, so finite and (the raster
+            // has at most 2^24 cells a side) in the range of `i32`: the casts' results are
+            // defined. The checked `as i32` saturates, costing several instructions more per
+            // cast, and this is a filter's innermost operation (twice per beam endpoint).
+            let (i, j) = unsafe { (u.to_int_unchecked::<i32>(), v.to_int_unchecked::<i32>()) };
+            Some(j as usize * self.nx + i as usize)
         } else {
             None
         }

@@ -491,27 +491,23 @@ impl Mcl {
             return;
         }
         let points = &points[..n_beams * arc];
-        let mut best = f64::NEG_INFINITY;
-        for (p, ll) in self.particles.iter().zip(self.log_likelihood.iter_mut()) {
-            let (s, c) = p.theta.sin_cos();
-            let [u, v] = field.distances().to_cell_units([p.x, p.y]);
-            let mut sum = 0.0f32;
-            for beam in points.chunks_exact(arc) {
-                // ln p falls with the distance: the arc point nearest an obstacle is the likeliest.
-                let mut beam_ll = f32::NEG_INFINITY;
-                for e in beam {
-                    let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
-                    let ll = field.log_likelihood_of_units(eu, ev);
-                    // Not f32::max: the table holds no NaN, and its NaN handling costs here.
-                    if ll > beam_ll {
-                        beam_ll = ll;
-                    }
-                }
-                sum += beam_ll;
+        // The default (and the axis-only) arc sizes get their own copy of the loop, with the
+        // number of points per beam known to the compiler, which unrolls the innermost loop
+        // (callgrind: about 4 % fewer instructions per update than the generic loop).
+        let (particles, ll) = (&self.particles, &mut self.log_likelihood);
+        let best = match arc {
+            1 => weigh(
+                field,
+                particles,
+                || points.iter().map(std::slice::from_ref),
+                ll,
+            ),
+            3 => {
+                let beams = || points.as_chunks::<3>().0.iter().map(|b| &b[..]);
+                weigh(field, particles, beams, ll)
             }
-            *ll = f64::from(sum);
-            best = best.max(*ll);
-        }
+            _ => weigh(field, particles, || points.chunks_exact(arc), ll),
+        };
         // The averages w_slow and w_fast follow the weighted mean of the per-beam geometric
         // mean likelihood p_i^(1/beams): the likelihood of all beams would change by orders of
         // magnitude with the number of readings below the range, and fewer echoes (a corridor
@@ -631,6 +627,40 @@ impl Mcl {
             heading: (-2.0 * r.ln()).sqrt(),
         }
     }
+}
+
+/// Stores in `log_likelihood` each particle's log-likelihood of the beams that `beams()`
+/// yields (each the arc points of one beam, robot frame, cell units), and returns the
+/// largest. Generic over the beams' iterator so that with a fixed number of arc points the
+/// compiler unrolls the innermost loop.
+fn weigh<'a, I: Iterator<Item = &'a [[f64; 2]]>>(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    beams: impl Fn() -> I,
+    log_likelihood: &mut [f64],
+) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for (p, ll) in particles.iter().zip(log_likelihood.iter_mut()) {
+        let (s, c) = p.theta.sin_cos();
+        let [u, v] = field.distances().to_cell_units([p.x, p.y]);
+        let mut sum = 0.0f32;
+        for beam in beams() {
+            // ln p falls with the distance: the arc point nearest an obstacle is the likeliest.
+            let mut beam_ll = f32::NEG_INFINITY;
+            for e in beam {
+                let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
+                let ll = field.log_likelihood_of_units(eu, ev);
+                // Not f32::max: the table holds no NaN, and its NaN handling costs here.
+                if ll > beam_ll {
+                    beam_ll = ll;
+                }
+            }
+            sum += beam_ll;
+        }
+        *ll = f64::from(sum);
+        best = best.max(*ll);
+    }
+    best
 }
 
 /// The cells of `distances` whose centres lie in the `width × height` area at least
