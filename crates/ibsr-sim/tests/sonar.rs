@@ -418,3 +418,101 @@ fn noise_draws_exactly_the_numbers_of_its_definition() {
     .apply(&mut one, 1.0, &mut rng);
     assert_eq!(one, [0.25]);
 }
+
+/// The reading of a cone of apex `a`, axis `axis` and half-angle `HALF` of the disk of centre
+/// `c` and radius `r`, by brute force: the nearest intersection of a fine fan of rays across
+/// the cone with the circle (each ray solved in closed form), capped at the range 1 m. The
+/// distance along the fan is smooth, so the fan's minimum is within 1e-6 m of the exact one.
+fn disk_reading_brute_force(a: [f64; 2], axis: f64, c: [f64; 2], r: f64) -> f64 {
+    let n = 20_000;
+    let (fx, fy) = (a[0] - c[0], a[1] - c[1]);
+    let mut best = 1.0f64;
+    for k in 0..=n {
+        let phi = axis - HALF + 2.0 * HALF * k as f64 / n as f64;
+        let (s, co) = phi.sin_cos();
+        // |a + t·d − c|² = r² with |d| = 1: t² + 2 (f·d) t + |f|² − r² = 0.
+        let b = fx * co + fy * s;
+        let disc = b * b - (fx * fx + fy * fy - r * r);
+        if disc >= 0.0 {
+            let t = -b - disc.sqrt();
+            if t >= 0.0 {
+                best = best.min(t);
+            }
+        }
+    }
+    best
+}
+
+/// The movers' ring functions see a disk mover where it is: every cone's reading equals the
+/// brute-force one, with or without angles of incidence, and the movers are seen beside the
+/// static targets (a wall out of range changes nothing; one in range still counts).
+#[test]
+fn ring_readings_with_movers_see_a_disk_where_it_is() {
+    use ibsr_sim::sonar::{ring_readings_with_movers, ring_readings_with_movers_and_incidence};
+    let (c, r) = ([1.9, 1.1], 0.1);
+    let disk = SonarTarget::disk(c, r);
+    let far_wall = SonarTarget::new(&Obstacle::axis_aligned([4.0, 1.0], [0.1, 4.0]));
+    for pose in [
+        Pose::new(1.0, 1.0, 0.0),
+        Pose::new(1.2, 1.6, -0.9),
+        Pose::new(2.6, 1.0, 2.8),
+    ] {
+        let mut plain = [0.0; 16];
+        ring_readings_with_movers(
+            pose,
+            std::slice::from_ref(&far_wall),
+            &[disk.clone()],
+            &mut plain,
+        );
+        let (mut with_angles, mut angles) = ([0.0; 16], [f64::NAN; 16]);
+        ring_readings_with_movers_and_incidence(
+            pose,
+            std::slice::from_ref(&far_wall),
+            &[disk.clone()],
+            &mut with_angles,
+            &mut angles,
+        );
+        let mut seen = 0;
+        for i in 0..16 {
+            let (apex, axis) = sensor(pose, i);
+            let expected = disk_reading_brute_force(apex, axis, c, r);
+            assert!(
+                (plain[i] - expected).abs() < TOL,
+                "{pose:?} sonar {i}: {} vs brute force {expected}",
+                plain[i]
+            );
+            assert_eq!(with_angles[i], plain[i], "{pose:?} sonar {i}");
+            assert!((0.0..=std::f64::consts::FRAC_PI_2).contains(&angles[i]));
+            if expected < 1.0 {
+                seen += 1;
+            } else {
+                assert_eq!(angles[i], 0.0, "no echo, no incidence");
+            }
+        }
+        assert!(
+            seen >= 2,
+            "{pose:?}: the disk should be in at least two cones"
+        );
+    }
+    // Facing the disk's centre head on, the front sonars' echo is the disk's nearest point:
+    // incidence 0, reading |centre − apex| − r.
+    let pose = Pose::new(1.0, 1.1, 0.0);
+    let (mut out, mut angles) = ([0.0; 16], [f64::NAN; 16]);
+    ring_readings_with_movers_and_incidence(pose, &[], &[disk.clone()], &mut out, &mut angles);
+    let (apex, _) = sensor(pose, 3);
+    let nearest = (c[0] - apex[0]).hypot(c[1] - apex[1]) - r;
+    assert!((out[3] - nearest).abs() < TOL, "{} vs {nearest}", out[3]);
+    assert_eq!(angles[3], 0.0);
+    // A static wall in range still counts beside the mover: a wall nearer than the disk wins,
+    // read at its perpendicular distance (the perpendicular, 10° off sonar 3's axis, lies in
+    // its cone).
+    let near_wall = SonarTarget::new(&Obstacle::axis_aligned([1.5, 1.1], [0.05, 2.0]));
+    let mut both = [0.0; 16];
+    ring_readings_with_movers(pose, &[near_wall], &[disk], &mut both);
+    assert!(
+        (both[3] - (1.5 - 0.025 - apex[0])).abs() < TOL,
+        "{}",
+        both[3]
+    );
+    assert!(both[3] < out[3]);
+}
