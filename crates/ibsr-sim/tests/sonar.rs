@@ -239,6 +239,43 @@ fn brute_force(apex: [f64; 2], axis: f64, half: f64, o: &Obstacle) -> f64 {
     best
 }
 
+/// The distance from `apex` to the nearest of `brute_force`'s boundary samples of `o`.
+fn nearest_sample(apex: [f64; 2], o: &Obstacle) -> f64 {
+    brute_force(apex, 0.0, std::f64::consts::PI, o).min(
+        o.corners()
+            .iter()
+            .map(|c| (c[0] - apex[0]).hypot(c[1] - apex[1]))
+            .fold(f64::INFINITY, f64::min),
+    )
+}
+
+/// Regression (a case proptest found during mutation testing, on the unmutated code): the
+/// apex lies 0.03 mm outside a face of the box and the cone looks into the box, so both edge
+/// rays enter it at once: the reading is the rays' entry distance (well below 0.1 mm), which
+/// the boundary samples could not bound from below.
+#[test]
+fn an_apex_just_outside_a_face_the_cone_faces_reads_almost_zero() {
+    let o = Obstacle {
+        center: [-0.11812994603879308, -0.264187802511459],
+        size: [0.3792935771498048, 0.5490282880314469],
+        angle_deg: 16.861311053126013,
+    };
+    assert!(!o.contains([0.0, 0.0]));
+    let target = SonarTarget::new(&o);
+    let exact = cone_reading([0.0, 0.0], 3.0398462789745473, HALF, 1.0, &[target]);
+    // The apex's distance from the face (x' = half width in the box's frame), in f64.
+    let (s, c) = o.angle_deg.to_radians().sin_cos();
+    let (dx, dy) = (0.0 - o.center[0], 0.0 - o.center[1]);
+    let gap = (c * dx + s * dy) - o.size[0] / 2.0;
+    assert!(gap > 0.0 && gap < 1e-4, "{gap}");
+    // Each edge ray meets the face within gap / cos(38°) (the cone spans 8°–38° off the
+    // inward normal); single precision moves the face by at most ~1e-7 m.
+    assert!(
+        exact < gap / 38f64.to_radians().cos() + 1e-6,
+        "{exact} vs gap {gap}"
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
     #[test]
@@ -250,6 +287,11 @@ proptest! {
     ) {
         let o = Obstacle { center: [cx, cy], size: [w, h], angle_deg: angle };
         prop_assume!(!o.contains([0.0, 0.0]));
+        // The sampled bound below needs the boundary samples (≤ 0.15 mm apart) to be dense
+        // beside the box's distance from the apex: an apex 0.03 mm from a face the cone looks
+        // into reads 0.03 mm, while the samples near the foot of the perpendicular all lie
+        // outside the cone (see the pinned case below).
+        prop_assume!(nearest_sample([0.0, 0.0], &o) > 2e-3);
         let target = SonarTarget::new(&o);
         let exact = cone_reading([0.0, 0.0], axis, HALF, 1.0, std::slice::from_ref(&target));
         // Sampling can only miss the true minimum, so it bounds the exact reading from
