@@ -503,14 +503,14 @@ fn ring_readings_with_movers_see_a_disk_where_it_is() {
         ring_readings_with_movers(
             pose,
             std::slice::from_ref(&far_wall),
-            &[disk.clone()],
+            std::slice::from_ref(&disk),
             &mut plain,
         );
         let (mut with_angles, mut angles) = ([0.0; 16], [f64::NAN; 16]);
         ring_readings_with_movers_and_incidence(
             pose,
             std::slice::from_ref(&far_wall),
-            &[disk.clone()],
+            std::slice::from_ref(&disk),
             &mut with_angles,
             &mut angles,
         );
@@ -540,7 +540,13 @@ fn ring_readings_with_movers_see_a_disk_where_it_is() {
     // incidence 0, reading |centre − apex| − r.
     let pose = Pose::new(1.0, 1.1, 0.0);
     let (mut out, mut angles) = ([0.0; 16], [f64::NAN; 16]);
-    ring_readings_with_movers_and_incidence(pose, &[], &[disk.clone()], &mut out, &mut angles);
+    ring_readings_with_movers_and_incidence(
+        pose,
+        &[],
+        std::slice::from_ref(&disk),
+        &mut out,
+        &mut angles,
+    );
     let (apex, _) = sensor(pose, 3);
     let nearest = (c[0] - apex[0]).hypot(c[1] - apex[1]) - r;
     assert!((out[3] - nearest).abs() < TOL, "{} vs {nearest}", out[3]);
