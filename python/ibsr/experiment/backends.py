@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any, TypeVar
 from typing import Protocol as TypingProtocol
 
@@ -173,5 +173,5 @@ def _finished_rows(future: Future[Rows]) -> Rows:
         return future.result()
     except ChunkCancelled as e:
         return e.rows
-    except (CancelledError, Exception):
+    except Exception:  # concurrent.futures.CancelledError (never started) is one too
         return []
