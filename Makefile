@@ -10,7 +10,7 @@ CARGO_PROFILE := --release
 # them their tests are skipped, with the reason shown.
 EXTRAS ?= test
 
-.PHONY: check parity install lint rust-lint py-lint stubtest typecheck rust-test py-test fmt bench
+.PHONY: check parity install lint rust-lint rust-doc py-lint stubtest typecheck rust-test py-test fmt bench
 
 check: parity install lint rust-test py-test
 
@@ -23,11 +23,15 @@ parity:
 install:
 	$(PIP) install --quiet --disable-pip-version-check --root-user-action=ignore ".[$(EXTRAS)]"
 
-lint: rust-lint py-lint stubtest typecheck
+lint: rust-lint rust-doc py-lint stubtest typecheck
 
 rust-lint:
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets $(CARGO_PROFILE) -- -D warnings
+
+# The crates' API documentation builds without a warning (broken or private links).
+rust-doc:
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -p ibsr-core -p ibsr-sim $(CARGO_PROFILE)
 
 py-lint:
 	$(PYTHON) -m ruff check python tests benches .ci

@@ -1,6 +1,6 @@
 //! Where the robot thinks it is (docs/design.md §6.2): the task configuration's
 //! `pose_source` — the true pose (the paper's setting), dead reckoning from noisy wheel
-//! odometry, or Monte Carlo localisation in the scene's map — and the [`Localiser`] that
+//! odometry, or Monte Carlo localisation in the scene's map — and the `Localiser` that
 //! keeps the estimate of a task's episode.
 //!
 //! The learner's state, the heuristic `I(s')` and the shaped reward's distances are read from
