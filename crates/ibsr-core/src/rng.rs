@@ -52,6 +52,28 @@ impl Rng {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// A standard normal draw by the ziggurat method (rand_distr's `StandardNormal`,
+    /// Doornik's ZIGNOR variant): one 64-bit word for about 99 % of the draws, a few more
+    /// (and an `exp` or `ln` from the pure-Rust libm) for the rest, so several times cheaper
+    /// than [`Rng::normal`], and the same numbers on every platform. A different stream from
+    /// [`Rng::normal`]'s for the same seed: the odometry motion model, which a particle filter
+    /// samples three times per particle and step, uses this one.
+    ///
+    /// ```
+    /// use ibsr_core::Rng;
+    /// let mut rng = Rng::new(7);
+    /// let n = 100_000;
+    /// let draws: Vec<f64> = (0..n).map(|_| rng.standard_normal()).collect();
+    /// let mean = draws.iter().sum::<f64>() / n as f64;
+    /// let var = draws.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    /// assert!(mean.abs() < 0.02 && (var - 1.0).abs() < 0.02);
+    /// assert_eq!(Rng::new(7).standard_normal(), draws[0]); // same seed, same draw
+    /// ```
+    #[inline]
+    pub fn standard_normal(&mut self) -> f64 {
+        rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut self.0)
+    }
+
     /// The generator's full internal state (the four xoshiro256++ words), for saving.
     ///
     /// ```

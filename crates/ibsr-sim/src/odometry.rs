@@ -93,7 +93,8 @@ impl OdometryIncrement {
     /// `pose` moved by this increment (heading wrapped into `(-π, π]`).
     #[inline]
     pub fn apply(&self, pose: Pose) -> Pose {
-        let (s, c) = (pose.theta + self.rot1).sin_cos();
+        // libm's, not the C library's: faster, and the same bits on every platform.
+        let (s, c) = libm::sincos(pose.theta + self.rot1);
         let theta = pose.theta + self.rot1 + self.rot2;
         // Headings and rotations are wrapped, so one turn either way wraps this sum (the
         // general `wrap_angle`, a floating-point remainder, costs more in a filter's loop).
@@ -172,20 +173,30 @@ impl OdometryNoise {
     }
 
     /// A noisy version of `inc`: each part plus a zero-mean Gaussian of the model's variance.
-    /// Draws four uniforms from `rng` (two Box–Muller pairs), or nothing when the noise is
-    /// off.
+    /// Draws three standard normal deviates from `rng` ([`Rng::standard_normal`], for rot1,
+    /// trans and rot2 in that order), or nothing when the noise is off.
     #[inline]
     pub fn perturb(&self, inc: &OdometryIncrement, rng: &mut Rng) -> OdometryIncrement {
         if !self.is_active() {
             return *inc;
         }
-        let [s1, st, s2] = self.std_devs(inc);
-        let (n1, n2) = normal_pair(rng);
-        let (n3, _) = normal_pair(rng);
-        OdometryIncrement {
-            rot1: inc.rot1 + s1 * n1,
-            trans: inc.trans + st * n2,
-            rot2: inc.rot2 + s2 * n3,
+        perturb_by(inc, self.std_devs(inc), rng)
+    }
+
+    /// Moves every pose of `poses` by its own noisy sample of `inc`, drawing from `rng` as
+    /// [`OdometryNoise::perturb`] does pose by pose (the same poses as
+    /// `*p = self.perturb(inc, rng).apply(*p)` for each in turn): a particle filter's motion
+    /// update, with the noise's standard deviations computed once for all the poses.
+    pub fn move_all(&self, inc: &OdometryIncrement, poses: &mut [Pose], rng: &mut Rng) {
+        if !self.is_active() {
+            for p in poses {
+                *p = inc.apply(*p);
+            }
+            return;
+        }
+        let std_devs = self.std_devs(inc);
+        for p in poses {
+            *p = perturb_by(inc, std_devs, rng).apply(*p);
         }
     }
 
@@ -198,15 +209,18 @@ impl OdometryNoise {
     }
 }
 
-/// Two independent standard normal draws (Box–Muller, both of the pair: `Rng::normal`
-/// discards one, and a particle filter draws three per particle and step).
+/// `inc` plus zero-mean Gaussians of standard deviations `[rot1, trans, rot2]`.
 #[inline]
-fn normal_pair(rng: &mut Rng) -> (f64, f64) {
-    let u1 = 1.0 - rng.uniform(); // in (0, 1]
-    let u2 = rng.uniform();
-    let r = (-2.0 * u1.ln()).sqrt();
-    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-    (r * c, r * s)
+fn perturb_by(inc: &OdometryIncrement, std_devs: [f64; 3], rng: &mut Rng) -> OdometryIncrement {
+    let [s1, st, s2] = std_devs;
+    let n1 = rng.standard_normal();
+    let n2 = rng.standard_normal();
+    let n3 = rng.standard_normal();
+    OdometryIncrement {
+        rot1: inc.rot1 + s1 * n1,
+        trans: inc.trans + st * n2,
+        rot2: inc.rot2 + s2 * n3,
+    }
 }
 
 /// Dead reckoning from noisy wheel odometry: fed the robot's true pose after every step, it

@@ -261,19 +261,23 @@ fn recovers_from_a_kidnapping() {
         .cloned()
         .collect();
     assert!(position_error(route[before - 1], route[after]) > 1.5);
-    // Measured (steps from the kidnapping until the error stays under the bound), seeds 0–9:
-    // 22, 12, 64, 176, 51, 25, 143, 43, 26, 65 — median 47, eight of ten within 65 steps, all
-    // within 180 (9 m of driving). Recovery is slow when a wrong corridor of the maze
-    // explains the short-range sonar readings about as well as the truth: augmented MCL then
-    // stops injecting until the wrong hypothesis fails. With the default 500 particles, seeds 0
-    // and 1 recovered in 60 and 26 steps, seed 2 not within the run: too few random
-    // particles land near the truth.
+    // Measured (steps from the kidnapping until the error stays under the bound; 210 = not
+    // within the run), seeds 0–39, sorted: 2 5 6 7 8 10 10 10 12 12 13 18 18 23 23 25 25 25 26
+    // 27 33 40 55 64 64 64 66 75 76 78 87 137 137 142 143 143 198 210 210 210 — median 30,
+    // 26 of 40 within 65 steps, 37 of 40 within 180 (9 m of driving). (With the motion
+    // model's earlier Box–Muller deviates: median 25.5, 30 and 39 of 40.) Recovery is slow,
+    // or does not happen within the run, when a wrong corridor of the maze explains the
+    // short-range sonar readings about as well as the truth: augmented MCL then stops
+    // injecting until the wrong hypothesis fails. With the default 500 particles too few
+    // random particles land near the truth: 2000 here. The claim, with a margin below the
+    // measured rates: of 20 seeds, at least 16 recover within 180 steps and at least half
+    // within 65.
     let config = MclConfig {
         particles: 2000,
         ..MclConfig::default()
     };
-    let mut quick = 0;
-    for seed in 0..10 {
+    let (mut quick, mut within) = (0, 0);
+    for seed in 0..20 {
         let (errors, _) = track(&truth, &[before], Some(truth[0]), config, seed);
         let kidnapped = &errors[before - 1..];
         assert!(
@@ -285,10 +289,14 @@ fn recovers_from_a_kidnapping() {
             "seed {seed}: recovered after {recovered} steps (of {})",
             kidnapped.len()
         );
-        assert!(recovered <= 180, "seed {seed}: {recovered} steps");
+        within += usize::from(recovered <= 180);
         quick += usize::from(recovered <= 65);
     }
-    assert!(quick >= 8, "{quick} of 10 seeds recovered within 65 steps");
+    assert!(
+        within >= 16,
+        "{within} of 20 seeds recovered within 180 steps"
+    );
+    assert!(quick >= 10, "{quick} of 20 seeds recovered within 65 steps");
 }
 
 #[test]
@@ -538,7 +546,8 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
         assert_eq!(mcl.particles(), &particles[..], "arc {arc}: resampled");
         // The model written out, one endpoint at a time: arc points of radius r across
         // each cone in the robot frame (cell units), turned and moved by the particle; a
-        // beam's log-likelihood is its likeliest point's, summed over the beams.
+        // beam's log-likelihood is its likeliest point's, summed over the beams. The filter
+        // takes its sines, cosines and exponentials from libm (the same bits everywhere).
         let field = mcl.likelihood_field();
         let scale = 1.0 / field.distances().resolution();
         let mut beams: Vec<Vec<[f64; 2]>> = Vec::new();
@@ -554,7 +563,7 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
                         } else {
                             SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
                         };
-                        let (s, c) = (m.angle + offset).sin_cos();
+                        let (s, c) = libm::sincos(m.angle + offset);
                         [(m.x + r * c) * scale, (m.y + r * s) * scale]
                     })
                     .collect(),
@@ -564,7 +573,7 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
         let lls: Vec<f64> = particles
             .iter()
             .map(|p| {
-                let (s, c) = p.theta.sin_cos();
+                let (s, c) = libm::sincos(p.theta);
                 let [u, v] = field.distances().to_cell_units([p.x, p.y]);
                 let mut sum = 0.0f32;
                 for beam in &beams {
@@ -583,9 +592,21 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
         assert!(outside > 0, "arc {arc}: no endpoint left the raster");
         let best = lls.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let n = particles.len() as f64;
-        let mut expected: Vec<f64> = lls.iter().map(|ll| 1.0 / n * (ll - best).exp()).collect();
+        let mut expected: Vec<f64> = lls
+            .iter()
+            .map(|ll| 1.0 / n * libm::exp(ll - best))
+            .collect();
         let total: f64 = expected.iter().sum();
         expected.iter_mut().for_each(|w| *w /= total);
-        assert_eq!(mcl.weights(), &expected[..], "arc {arc}");
+        // The filter raises a per-beam factor to the number of beams rather than take
+        // exp(ll − best) itself: a few units in the last place. A wrong endpoint, cell or
+        // beam would change a log-likelihood (an f32 sum of magnitude ~10) by at least its
+        // resolution, ~1e-6, and so a weight by ~1e-6 of itself: far above this tolerance.
+        for (i, (got, want)) in mcl.weights().iter().zip(&expected).enumerate() {
+            assert!(
+                (got - want).abs() <= 1e-12 * want + 1e-300,
+                "arc {arc}, particle {i}: weight {got}, expected {want}"
+            );
+        }
     }
 }

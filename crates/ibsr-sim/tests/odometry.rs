@@ -217,3 +217,24 @@ fn bad_alphas_are_rejected_by_name() {
     assert!(parsed.is_err());
     assert!(!OdometryNoise::default().is_active());
 }
+
+#[test]
+fn moving_many_poses_at_once_is_moving_each_in_turn() {
+    let start: Vec<Pose> = (0..50)
+        .map(|k| Pose::new(0.1 * k as f64, 1.0, wrap_angle(0.3 * k as f64)))
+        .collect();
+    let (prev, next) = (Pose::new(1.0, 1.0, 0.2), Pose::new(1.04, 1.02, 0.25));
+    let inc = OdometryIncrement::between(prev, next);
+    for alpha in [[0.0; 4], [0.05, 0.01, 0.05, 0.02]] {
+        let noise = OdometryNoise::new(alpha).unwrap();
+        let (mut rng_all, mut rng_each) = (Rng::new(9), Rng::new(9));
+        let mut all = start.clone();
+        noise.move_all(&inc, &mut all, &mut rng_all);
+        let each: Vec<Pose> = start
+            .iter()
+            .map(|&p| noise.perturb(&inc, &mut rng_each).apply(p))
+            .collect();
+        assert_eq!(all, each, "alpha {alpha:?}");
+        assert_eq!(rng_all.state(), rng_each.state(), "the same draws");
+    }
+}

@@ -155,16 +155,42 @@ impl DistanceField {
     /// [`DistanceField::cell_index`] of a point given in cell units.
     #[inline]
     pub fn cell_index_of_units(&self, u: f64, v: f64) -> Option<usize> {
-        // The comparisons also reject NaN.
-        if u >= 0.0 && v >= 0.0 && u < self.extent[0] && v < self.extent[1] {
-            // SAFETY: `u` and `v` are in `[0, nx)` and `[0, ny)`, so finite and (the raster
-            // has at most 2^24 cells a side) in the range of `i32`: the casts' results are
-            // defined. The checked `as i32` saturates, costing several instructions more per
-            // cast, and this is a filter's innermost operation (twice per beam endpoint).
-            let (i, j) = unsafe { (u.to_int_unchecked::<i32>(), v.to_int_unchecked::<i32>()) };
-            Some(j as usize * self.nx + i as usize)
-        } else {
-            None
+        // No cell has the index u32::MAX: there are at most 2^24.
+        let index = self.cell_index_of_units_or(u, v, u32::MAX);
+        (index != u32::MAX).then_some(index as usize)
+    }
+
+    /// [`DistanceField::cell_index_of_units`] without a branch: the index, or `outside` for a
+    /// point outside the raster (or NaN), so that a loop over many points compiles to vector
+    /// instructions (a particle filter's weighting, where `outside` indexes one extra entry
+    /// of a table holding the value beyond the raster).
+    ///
+    /// ```
+    /// use ibsr_sim::{localisation::DistanceField, Obstacle};
+    /// let wall = Obstacle::axis_aligned([1.0, 0.5], [0.1, 1.0]);
+    /// let field = DistanceField::new(&[wall], 2.0, 1.0, 0.02, 0.5)?;
+    /// let outside = field.cells().len() as u32;
+    /// assert_eq!(field.cell_index_of_units_or(3.5, 2.0, outside), 2 * field.shape().0 as u32 + 3);
+    /// assert_eq!(field.cell_index_of_units_or(-0.5, 2.0, outside), outside);
+    /// assert_eq!(field.cell_index_of_units_or(f64::NAN, 2.0, outside), outside);
+    /// # Ok::<(), ibsr_sim::SimError>(())
+    /// ```
+    #[inline]
+    pub fn cell_index_of_units_or(&self, u: f64, v: f64, outside: u32) -> u32 {
+        self.indexer(outside).index(u, v)
+    }
+
+    /// What [`DistanceField::cell_index_of_units_or`] needs of the field, as a value: a loop
+    /// that holds it in a local keeps it in registers, where the field's own members would be
+    /// loaded again at every point when the compiler cannot tell that the loop's output does
+    /// not overlap the field.
+    #[inline]
+    pub(crate) fn indexer(&self, outside: u32) -> CellIndexer {
+        CellIndexer {
+            extent: self.extent,
+            // At most MAX_FIELD_CELLS (2^24) cells.
+            nx: self.nx as u32,
+            outside,
         }
     }
 
@@ -190,6 +216,32 @@ impl DistanceField {
         let top = at(i0, j1) * (1.0 - fu) + at(i1, j1) * fu;
         // The f32 cells round the cap up by up to half an ulp: clip it again.
         (bottom * (1.0 - fv) + top * fv).min(self.max_distance)
+    }
+}
+
+/// [`DistanceField::cell_index_of_units_or`] of one field ([`DistanceField::indexer`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CellIndexer {
+    extent: [f64; 2],
+    nx: u32,
+    outside: u32,
+}
+
+impl CellIndexer {
+    /// The index of the cell containing the point `(u, v)` (cell units), or `outside`.
+    #[inline]
+    pub(crate) fn index(self, u: f64, v: f64) -> u32 {
+        // `&`, not `&&`: four comparisons and no branch. They also reject NaN.
+        let inside = (u >= 0.0) & (v >= 0.0) & (u < self.extent[0]) & (v < self.extent[1]);
+        let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+        // SAFETY: `u` and `v` are now in `[0, nx)` and `[0, ny)` (or 0), finite and in the
+        // range of `i32` (the raster has at most 2^24 cells): the casts' results are
+        // defined, and `j · nx + i < nx · ny ≤ 2^24` fits a `u32`. The checked `as i32`
+        // saturates, costing several instructions more per cast, and this is a filter's
+        // innermost operation (twice per beam endpoint).
+        let (i, j) = unsafe { (u.to_int_unchecked::<i32>(), v.to_int_unchecked::<i32>()) };
+        let index = j as u32 * self.nx + i as u32;
+        if inside { index } else { self.outside }
     }
 }
 

@@ -4,6 +4,7 @@
 //! obstacle, so that a beam endpoint costs one table lookup.
 
 use crate::localisation::DistanceField;
+use crate::localisation::distance_field::CellIndexer;
 
 /// The log-likelihood of a beam endpoint, per cell of a map's [`DistanceField`].
 ///
@@ -18,8 +19,10 @@ use crate::localisation::DistanceField;
 #[derive(Debug, Clone, PartialEq)]
 pub struct LikelihoodField {
     distances: DistanceField,
+    /// `ln p` per cell of `distances`, then one entry more: `ln p` beyond the raster, at
+    /// index `far` (= the number of cells), so that every lookup is one load.
     log_p: Vec<f32>,
-    log_p_far: f32,
+    far: u32,
 }
 
 impl LikelihoodField {
@@ -36,16 +39,18 @@ impl LikelihoodField {
         let norm = z_hit / (sigma_hit * (std::f64::consts::TAU).sqrt());
         let log_p_of =
             |d: f64| (norm * (-0.5 * (d / sigma_hit).powi(2)).exp() + z_rand / z_max).ln() as f32;
-        let log_p = distances
+        let log_p: Vec<f32> = distances
             .cells()
             .iter()
             .map(|&d| log_p_of(f64::from(d)))
+            .chain([log_p_of(distances.max_distance())])
             .collect();
-        let log_p_far = log_p_of(distances.max_distance());
+        // At most MAX_FIELD_CELLS (2^24) cells.
+        let far = distances.cells().len() as u32;
         LikelihoodField {
             distances,
             log_p,
-            log_p_far,
+            far,
         }
     }
 
@@ -65,9 +70,26 @@ impl LikelihoodField {
     /// ([`DistanceField::to_cell_units`]): what a filter's inner loop calls.
     #[inline]
     pub fn log_likelihood_of_units(&self, u: f64, v: f64) -> f32 {
-        match self.distances.cell_index_of_units(u, v) {
-            Some(k) => self.log_p[k],
-            None => self.log_p_far,
-        }
+        self.log_p[self.cell_of_units(u, v) as usize]
+    }
+
+    /// The index into [`LikelihoodField::log_p`] of a point in cell units: its cell's, or
+    /// the entry beyond the raster's.
+    #[inline]
+    pub(crate) fn cell_of_units(&self, u: f64, v: f64) -> u32 {
+        self.indexer().index(u, v)
+    }
+
+    /// [`LikelihoodField::cell_of_units`] as a value, for loops over many points.
+    #[inline]
+    pub(crate) fn indexer(&self) -> CellIndexer {
+        self.distances.indexer(self.far)
+    }
+
+    /// `ln p` per cell (row by row, as [`DistanceField::cells`]), then `ln p` beyond the
+    /// raster: the table that [`LikelihoodField::cell_of_units`] indexes.
+    #[inline]
+    pub(crate) fn log_p(&self) -> &[f32] {
+        &self.log_p
     }
 }

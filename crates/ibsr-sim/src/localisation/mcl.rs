@@ -339,6 +339,8 @@ pub struct Mcl {
     /// Scratch: per-particle log-likelihoods, then resampled particles.
     log_likelihood: Vec<f64>,
     resampled: Vec<Pose>,
+    /// Scratch of the weighting.
+    weighing: Weighing,
     w_slow: f64,
     w_fast: f64,
 }
@@ -390,6 +392,7 @@ impl Mcl {
             weights: vec![1.0 / n as f64; n],
             log_likelihood: vec![0.0; n],
             resampled: Vec::with_capacity(n),
+            weighing: Weighing::default(),
             w_slow: 0.0,
             w_fast: 0.0,
         };
@@ -455,10 +458,7 @@ impl Mcl {
     /// pose before and after the step).
     pub fn predict(&mut self, odometry_prev: Pose, odometry_next: Pose, rng: &mut Rng) {
         let inc = OdometryIncrement::between(odometry_prev, odometry_next);
-        let motion = self.config.motion;
-        for p in &mut self.particles {
-            *p = motion.perturb(&inc, rng).apply(*p);
-        }
+        self.config.motion.move_all(&inc, &mut self.particles, rng);
     }
 
     /// The measurement update with the 16 sonar readings (m; readings at or above the sonar
@@ -481,7 +481,7 @@ impl Mcl {
                     } else {
                         SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
                     };
-                    let (s, c) = (m.angle + offset).sin_cos();
+                    let (s, c) = libm::sincos(m.angle + offset);
                     points[n_beams * arc + k] = [(m.x + r * c) * scale, (m.y + r * s) * scale];
                 }
                 n_beams += 1;
@@ -491,39 +491,28 @@ impl Mcl {
             return;
         }
         let points = &points[..n_beams * arc];
-        // The default (and the axis-only) arc sizes get their own copy of the loop, with the
-        // number of points per beam known to the compiler, which unrolls the innermost loop
-        // (callgrind: about 4 % fewer instructions per update than the generic loop).
-        let (particles, ll) = (&self.particles, &mut self.log_likelihood);
-        let best = match arc {
-            1 => weigh(
-                field,
-                particles,
-                || points.iter().map(std::slice::from_ref),
-                ll,
-            ),
-            3 => {
-                let beams = || points.as_chunks::<3>().0.iter().map(|b| &b[..]);
-                weigh(field, particles, beams, ll)
-            }
-            _ => weigh(field, particles, || points.chunks_exact(arc), ll),
-        };
+        let (particles, ll, scratch) = (
+            &self.particles,
+            &mut self.log_likelihood,
+            &mut self.weighing,
+        );
+        let best = weigh(field, particles, points, arc, scratch, ll);
         // The averages w_slow and w_fast follow the weighted mean of the per-beam geometric
         // mean likelihood p_i^(1/beams): the likelihood of all beams would change by orders of
         // magnitude with the number of readings below the range, and fewer echoes (a corridor
         // opening up) would look like a kidnapping.
+        // w_i ∝ w_i · exp(ll_i − best), computed as the per-beam factor exp((ll_i − best)/beams)
+        // to the power beams: one exponential per particle instead of two (the power differs
+        // from the exponential by a few units in the last place).
         let beams = n_beams as f64;
-        let mut w_avg = 0.0;
-        for (w, ll) in self.weights.iter().zip(self.log_likelihood.iter()) {
-            w_avg += w * ((ll - best) / beams).exp();
-        }
-        w_avg *= (best / beams).exp();
-        // w_i ∝ w_i · exp(ll_i − best).
-        let mut total = 0.0;
+        let (mut w_avg, mut total) = (0.0, 0.0);
         for (w, ll) in self.weights.iter_mut().zip(self.log_likelihood.iter()) {
-            *w *= (ll - best).exp();
+            let per_beam = libm::exp((ll - best) / beams);
+            w_avg += *w * per_beam;
+            *w *= per_beam.powi(n_beams as i32);
             total += *w;
         }
+        w_avg *= libm::exp(best / beams);
         for w in &mut self.weights {
             *w /= total;
         }
@@ -602,7 +591,7 @@ impl Mcl {
     pub fn estimate(&self) -> Pose {
         let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
         for (p, w) in self.particles.iter().zip(&self.weights) {
-            let (sp, cp) = p.theta.sin_cos();
+            let (sp, cp) = libm::sincos(p.theta);
             x += w * p.x;
             y += w * p.y;
             s += w * sp;
@@ -616,7 +605,7 @@ impl Mcl {
         let mean = self.estimate();
         let (mut d2, mut s, mut c) = (0.0, 0.0, 0.0);
         for (p, w) in self.particles.iter().zip(&self.weights) {
-            let (sp, cp) = p.theta.sin_cos();
+            let (sp, cp) = libm::sincos(p.theta);
             d2 += w * ((p.x - mean.x).powi(2) + (p.y - mean.y).powi(2));
             s += w * sp;
             c += w * cp;
@@ -629,35 +618,144 @@ impl Mcl {
     }
 }
 
-/// Stores in `log_likelihood` each particle's log-likelihood of the beams that `beams()`
-/// yields (each the arc points of one beam, robot frame, cell units), and returns the
-/// largest. Generic over the beams' iterator so that with a fixed number of arc points the
-/// compiler unrolls the innermost loop.
-fn weigh<'a, I: Iterator<Item = &'a [[f64; 2]]>>(
+/// The scratch of [`weigh_beams`], one entry per particle in each array (one array per quantity,
+/// so that the loops over the particles compile to vector instructions).
+#[derive(Debug, Clone, Default)]
+struct Weighing {
+    /// The particles' positions in cell units, and the cosines and sines of their headings.
+    u: Vec<f64>,
+    v: Vec<f64>,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    /// The likelihood table's indices of one beam's arc points: `arc` per particle, particle
+    /// by particle.
+    cells: Vec<u32>,
+    /// The sums of the beams' log-likelihoods so far.
+    sums: Vec<f32>,
+}
+
+/// [`weigh_arcs`] with the instructions of the machine's CPU: with AVX2 (x86-64, detected at
+/// run time) the particle loops take four `f64` at a time instead of SSE2's two. The same
+/// operations in the same order, without fused multiply-adds (AVX2 does not enable FMA, and
+/// Rust never contracts `a * b + c`), so the results are the same bit for bit on either path
+/// (the unit test below runs both).
+fn weigh(
     field: &LikelihoodField,
     particles: &[Pose],
-    beams: impl Fn() -> I,
+    points: &[[f64; 2]],
+    arc: usize,
+    scratch: &mut Weighing,
     log_likelihood: &mut [f64],
 ) -> f64 {
-    let mut best = f64::NEG_INFINITY;
-    for (p, ll) in particles.iter().zip(log_likelihood.iter_mut()) {
-        let (s, c) = p.theta.sin_cos();
-        let [u, v] = field.distances().to_cell_units([p.x, p.y]);
-        let mut sum = 0.0f32;
-        for beam in beams() {
-            // ln p falls with the distance: the arc point nearest an obstacle is the likeliest.
-            let mut beam_ll = f32::NEG_INFINITY;
-            for e in beam {
-                let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
-                let ll = field.log_likelihood_of_units(eu, ev);
-                // Not f32::max: the table holds no NaN, and its NaN handling costs here.
-                if ll > beam_ll {
-                    beam_ll = ll;
-                }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { weigh_avx2(field, particles, points, arc, scratch, log_likelihood) };
+    }
+    weigh_arcs(field, particles, points, arc, scratch, log_likelihood)
+}
+
+/// [`weigh_arcs`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn weigh_avx2(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    points: &[[f64; 2]],
+    arc: usize,
+    scratch: &mut Weighing,
+    log_likelihood: &mut [f64],
+) -> f64 {
+    weigh_arcs(field, particles, points, arc, scratch, log_likelihood)
+}
+
+/// [`weigh_beams`], with a copy of its loops for the default and the axis-only arc sizes,
+/// where the number of points per beam is known to the compiler.
+#[inline(always)]
+fn weigh_arcs(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    points: &[[f64; 2]],
+    arc: usize,
+    scratch: &mut Weighing,
+    log_likelihood: &mut [f64],
+) -> f64 {
+    match arc {
+        1 => weigh_beams(field, particles, points, 1, scratch, log_likelihood),
+        3 => weigh_beams(field, particles, points, 3, scratch, log_likelihood),
+        _ => weigh_beams(field, particles, points, arc, scratch, log_likelihood),
+    }
+}
+
+/// Stores in `log_likelihood` each particle's log-likelihood of the beams, `arc` points each
+/// in `points` (robot frame, cell units): a beam's is that of its likeliest point, summed
+/// over the beams in order; returns the largest.
+///
+/// Beam by beam over all the particles (rather than particle by particle): the cells of a
+/// beam's arc points for every particle come from one branch-free loop over the particles
+/// (their positions and headings one array each), which the compiler turns into vector
+/// instructions; the table lookups, the maximum over the arc and the sum follow in a second
+/// loop. Every particle's arithmetic, and so every result, is that of its endpoints written
+/// out one at a time (the unit test below checks it bit for bit). `#[inline(always)]` so
+/// that each call with a constant `arc` gets its own copy of the loops for that number of
+/// points.
+#[inline(always)]
+fn weigh_beams(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    points: &[[f64; 2]],
+    arc: usize,
+    scratch: &mut Weighing,
+    log_likelihood: &mut [f64],
+) -> f64 {
+    let n = particles.len();
+    let Weighing {
+        u,
+        v,
+        cos,
+        sin,
+        cells,
+        sums,
+    } = scratch;
+    u.clear();
+    v.clear();
+    cos.clear();
+    sin.clear();
+    for p in particles {
+        let (s, c) = libm::sincos(p.theta);
+        let [pu, pv] = field.distances().to_cell_units([p.x, p.y]);
+        u.push(pu);
+        v.push(pv);
+        cos.push(c);
+        sin.push(s);
+    }
+    sums.clear();
+    sums.resize(n, 0.0);
+    cells.resize(arc * n, 0);
+    let (table, indexer) = (field.log_p(), field.indexer());
+    for beam in points.chunks_exact(arc) {
+        let particle = u.iter().zip(v.iter()).zip(cos.iter().zip(sin.iter()));
+        for (cells, ((&u, &v), (&c, &s))) in cells.chunks_exact_mut(arc).zip(particle) {
+            for (cell, &[e0, e1]) in cells.iter_mut().zip(beam) {
+                *cell = indexer.index(u + c * e0 - s * e1, v + s * e0 + c * e1);
             }
-            sum += beam_ll;
         }
-        *ll = f64::from(sum);
+        // ln p falls with the distance: the arc point nearest an obstacle is the likeliest.
+        // The first point's, then the larger of that and each further point's: the maximum,
+        // as the table holds no NaN.
+        for (sum, cells) in sums.iter_mut().zip(cells.chunks_exact(arc)) {
+            let mut beam_ll = table[cells[0] as usize];
+            for &cell in &cells[1..] {
+                let ll = table[cell as usize];
+                // Not f32::max: its NaN handling costs here.
+                beam_ll = if ll > beam_ll { ll } else { beam_ll };
+            }
+            *sum += beam_ll;
+        }
+    }
+    let mut best = f64::NEG_INFINITY;
+    for (ll, sum) in log_likelihood.iter_mut().zip(sums.iter()) {
+        *ll = f64::from(*sum);
         best = best.max(*ll);
     }
     best
@@ -678,4 +776,89 @@ fn free_cells(distances: &DistanceField, width: f64, height: f64, clearance: f64
         }
     }
     free
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+
+    /// Each particle's log-likelihood written out one endpoint at a time, the cell found by
+    /// the floor of the coordinates.
+    fn reference(
+        field: &LikelihoodField,
+        particles: &[Pose],
+        points: &[[f64; 2]],
+        arc: usize,
+    ) -> Vec<f64> {
+        let far = *field.log_p().last().unwrap();
+        let (nx, ny) = field.distances().shape();
+        particles
+            .iter()
+            .map(|p| {
+                let (s, c) = libm::sincos(p.theta);
+                let [u, v] = field.distances().to_cell_units([p.x, p.y]);
+                let mut sum = 0.0f32;
+                for beam in points.chunks_exact(arc) {
+                    let mut beam_ll = f32::NEG_INFINITY;
+                    for e in beam {
+                        let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
+                        let (i, j) = (eu.floor(), ev.floor());
+                        let inside = (0.0..nx as f64).contains(&i) && (0.0..ny as f64).contains(&j);
+                        let ll = if inside {
+                            field.log_p()[j as usize * nx + i as usize]
+                        } else {
+                            far
+                        };
+                        beam_ll = beam_ll.max(ll);
+                    }
+                    sum += beam_ll;
+                }
+                f64::from(sum)
+            })
+            .collect()
+    }
+
+    /// The portable weighting, and where the CPU has it the AVX2 one, give the reference's
+    /// log-likelihoods bit for bit, for particles in and around the raster (37 of them: the
+    /// vector loops' remainders too) and 1, 3 and 5 arc points.
+    #[test]
+    fn every_weighting_path_is_the_endpoint_by_endpoint_model_bit_for_bit() {
+        let maze = Scene::builtin("maze4x4").unwrap();
+        let config = MclConfig::default();
+        let map = MclMap::new(&maze.colliders(), maze.width(), maze.height(), &config).unwrap();
+        let field = map.likelihood_field();
+        let scale = 1.0 / field.distances().resolution();
+        let mut rng = Rng::new(11);
+        let particles: Vec<Pose> = (0..37)
+            .map(|_| {
+                let x = rng.uniform() * (maze.width() + 3.0) - 1.5;
+                let y = rng.uniform() * (maze.height() + 3.0) - 1.5;
+                Pose::new(x, y, (rng.uniform() - 0.5) * std::f64::consts::TAU)
+            })
+            .collect();
+        for arc in [1, 3, 5] {
+            let points: Vec<[f64; 2]> = (0..7 * arc)
+                .map(|_| {
+                    let (r, a) = (rng.uniform() * SONAR_RANGE, rng.uniform() * 7.0);
+                    [r * a.cos() * scale, r * a.sin() * scale]
+                })
+                .collect();
+            let want = reference(field, &particles, &points, arc);
+            let mut got = vec![0.0; particles.len()];
+            let mut scratch = Weighing::default();
+            let best = weigh_arcs(field, &particles, &points, arc, &mut scratch, &mut got);
+            assert_eq!(got, want, "portable, arc {arc}");
+            assert_eq!(best, want.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                got.fill(0.0);
+                // SAFETY: the CPU has AVX2, checked just above.
+                let best =
+                    unsafe { weigh_avx2(field, &particles, &points, arc, &mut scratch, &mut got) };
+                assert_eq!(got, want, "avx2, arc {arc}");
+                assert_eq!(best, want.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            }
+        }
+    }
 }
