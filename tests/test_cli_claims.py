@@ -1,12 +1,15 @@
 """``ibsr claims --quick`` end to end: every claim evaluated on every reconstruction that
 ran, the controls present, the files in the issue's schema, and a second run resumed."""
 
+import io
 import json
 import math
 
 import pytest
 from cli_helpers import ibsr
 
+import ibsr as ibsr_module
+from ibsr.experiment import ClaimsArgs, run_claims
 from ibsr.experiment.claims import CLAIMS, VERDICTS
 from ibsr.experiment.reconstructions import CONTROLS, FACTORS
 from ibsr.experiment.settings import PAPER_LEARNERS
@@ -95,6 +98,42 @@ def test_bad_options_fail_before_anything_runs(tmp_path):
     bad = ibsr("claims", "--episodes", "1", "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and "--episodes must be at least 2" in bad.stderr
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
+    ("changes", "error", "message"),
+    [
+        ({"episodes": 1}, "InvalidParameterError", "--episodes must be at least 2: the claims"),
+        (
+            {"episodes": 10**9},
+            "InvalidParameterError",
+            "`--episodes` = 1000000000: must be at most",
+        ),
+        ({"runs": 0}, "InvalidParameterError", "--runs must be at least 1, got 0"),
+        ({"runs": 10**12}, "InvalidParameterError", "`--runs` = 1000000000000: must be at most"),
+        (
+            {"bootstrap": 10**9},
+            "InvalidParameterError",
+            "`--bootstrap` = 1000000000: must be at most",
+        ),
+        ({"threads": 10**6}, "InvalidParameterError", "`--threads` = 1000000: must be at most"),
+        ({"chunk_runs": 0}, "InvalidParameterError", "--chunk-runs must be at least 1"),
+        ({"steps": 2.5}, "InvalidTypeError", "--steps must be an integer"),
+        ({"runs": True}, "InvalidTypeError", "--runs must be an integer"),
+        ({"seed": "1"}, "InvalidTypeError", "--seed must be an integer"),
+        ({"seed": -1}, "ConfigError", "--seed must be in"),
+        ({"backend": "slurm"}, "ConfigError", "unknown backend 'slurm'"),
+    ],
+)
+def test_bad_arguments_are_typed_errors_naming_them_and_create_nothing(
+    changes, error, message, tmp_path
+):
+    out = tmp_path / "never"
+    args = ClaimsArgs(**{"quick": True, **changes, "out": str(out)})
+    with pytest.raises(getattr(ibsr_module, error), match=message.replace("*", r"\*")) as e:
+        run_claims(args, stream=io.StringIO())
+    assert isinstance(e.value, ibsr_module.IbsrError)
+    assert not out.exists()
 
 
 def test_the_optimal_routes_are_present(quick):

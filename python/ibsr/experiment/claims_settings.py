@@ -15,7 +15,7 @@ from typing import Any
 import ibsr
 from ibsr.experiment.reconstructions import Reconstruction
 from ibsr.experiment.records import RunArrays
-from ibsr.experiment.settings import BACKENDS, SEED_LIMIT, apply_quick
+from ibsr.experiment.settings import BACKENDS, COUNT_MINIMA, apply_quick, check_run_options
 
 __all__ = [
     "CLAIMS_QUICK",
@@ -87,18 +87,20 @@ def resolve_claims_args(args: ClaimsArgs) -> ClaimsArgs:
 
 
 def validate_claims_args(args: ClaimsArgs) -> None:
-    """Raise ``ValueError`` (``ibsr.ConfigError`` for the seed) naming a bad option."""
-    if not 0 <= args.seed < SEED_LIMIT:
-        raise ibsr.ConfigError(f"--seed must be in [0, 2**64), got {args.seed}")
-    for name in ("episodes", "steps", "bootstrap", "chunk_runs"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
+    """The checks every experiment's arguments share
+    (:func:`ibsr.experiment.settings.check_run_options`): ``ibsr.InvalidParameterError``
+    naming a count below its least value or above its limit, ``ibsr.InvalidTypeError`` for a
+    count or seed that is not an integer, ``ibsr.ConfigError`` for a seed outside
+    ``[0, 2**64)`` or an unknown backend; and at least two episodes, which the claims compare.
+    ``runs`` may be ``None``: each task's default (:data:`DEFAULT_CLAIM_RUNS`)."""
+    minima = dict(COUNT_MINIMA)
+    if args.runs is None:
+        del minima["runs"]
+    check_run_options(args, minima)
     if args.episodes < 2:
-        raise ValueError("--episodes must be at least 2: the claims compare episodes")
-    if args.runs is not None and args.runs < 1:
-        raise ValueError(f"--runs must be at least 1, got {args.runs}")
-    if args.threads is not None and args.threads < 1:
-        raise ValueError(f"--threads must be at least 1, got {args.threads}")
+        raise ibsr.InvalidParameterError(
+            f"--episodes must be at least 2: the claims compare episodes, got {args.episodes}"
+        )
 
 
 @dataclass

@@ -23,8 +23,8 @@ __all__ = [
     "validate_robustness_args",
 ]
 
-#: Seeded runs per condition and learner: the default study (10 points x 4 learners x 32
-#: runs of 4 episodes x 1500 steps) then costs about 310 s of CPU time, about 3 minutes on 2
+#: Seeded runs per condition and learner: the default study (13 points x 4 learners x 32
+#: runs of 4 episodes x 1500 steps) then costs about 320 s of CPU time, about 3 minutes on 2
 #: idle cores (measured; see docs/robustness.md).
 DEFAULT_ROBUSTNESS_RUNS = 32
 #: What ``--quick`` changes among the options left at their defaults.
