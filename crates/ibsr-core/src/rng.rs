@@ -53,11 +53,11 @@ impl Rng {
     }
 
     /// A standard normal draw by the ziggurat method (rand_distr's `StandardNormal`,
-    /// Doornik's ZIGNOR variant): one 64-bit word for about 99 % of the draws, a few more
-    /// (and an `exp` or `ln` from the pure-Rust libm) for the rest, so several times cheaper
-    /// than [`Rng::normal`], and the same numbers on every platform. A different stream from
-    /// [`Rng::normal`]'s for the same seed: the odometry motion model, which a particle filter
-    /// samples three times per particle and step, uses this one.
+    /// Doornik's ZIGNOR variant): one 64-bit word for 98.5 % of the draws, a few more (and, in
+    /// the tail, the standard library's `exp` or `ln`) for the rest, so several times cheaper
+    /// than [`Rng::normal`]. A different stream from [`Rng::normal`]'s for the same seed: the
+    /// odometry motion model, which a particle filter samples three times per particle and
+    /// step, uses this one.
     ///
     /// ```
     /// use ibsr_core::Rng;

@@ -271,7 +271,10 @@ fn recovers_from_a_kidnapping() {
     // injecting until the wrong hypothesis fails. With the default 500 particles too few
     // random particles land near the truth: 2000 here. The claim, with a margin below the
     // measured rates: of 20 seeds, at least 16 recover within 180 steps and at least half
-    // within 65.
+    // within 65. Seeds 0–19 themselves: 33 10 210 12 143 13 5 66 210 137 142 10 143 10 27 78
+    // 87 2 23 12 — 18 within 180, 11 within 65. (The test asked more of the earlier stream's
+    // seeds 0–9, every one within 180 and eight within 65; those bounds were fitted to those
+    // ten seeds, and seed 2 of the new stream does not recover within the run.)
     let config = MclConfig {
         particles: 2000,
         ..MclConfig::default()
@@ -599,9 +602,12 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
         let total: f64 = expected.iter().sum();
         expected.iter_mut().for_each(|w| *w /= total);
         // The filter raises a per-beam factor to the number of beams rather than take
-        // exp(ll − best) itself: a few units in the last place. A wrong endpoint, cell or
-        // beam would change a log-likelihood (an f32 sum of magnitude ~10) by at least its
-        // resolution, ~1e-6, and so a weight by ~1e-6 of itself: far above this tolerance.
+        // exp(ll − best) itself: a few units in the last place. Any log-likelihood that
+        // differs from the model's (an f32 sum of magnitude ~10, so by at least ~1e-6) moves
+        // a weight by ~1e-6 of itself, far above this tolerance. (A wrong cell with the same
+        // table value, beyond max_distance or inside an obstacle, is invisible here: the
+        // floor test above pins the cell index, and a unit test in mcl.rs the weighting's
+        // log-likelihoods bit for bit.)
         for (i, (got, want)) in mcl.weights().iter().zip(&expected).enumerate() {
             assert!(
                 (got - want).abs() <= 1e-12 * want + 1e-300,

@@ -40,7 +40,7 @@ pub struct DistanceField {
     inv_resolution: f64,
     nx: usize,
     ny: usize,
-    /// `[nx, ny]` as floats, for the bounds check of [`DistanceField::cell_index_of_units`]:
+    /// `[nx, ny]` as floats, for the bounds check of [`CellIndexer::index`]:
     /// converting a `usize` to `f64` takes about eight instructions on x86-64 (there is no
     /// unsigned conversion before AVX-512), twice per beam endpoint otherwise.
     extent: [f64; 2],

@@ -70,24 +70,24 @@ impl LikelihoodField {
     /// ([`DistanceField::to_cell_units`]): what a filter's inner loop calls.
     #[inline]
     pub fn log_likelihood_of_units(&self, u: f64, v: f64) -> f32 {
-        self.log_p[self.cell_of_units(u, v) as usize]
+        self.log_p[self.table_index_of_units(u, v) as usize]
     }
 
     /// The index into [`LikelihoodField::log_p`] of a point in cell units: its cell's, or
     /// the entry beyond the raster's.
     #[inline]
-    pub(crate) fn cell_of_units(&self, u: f64, v: f64) -> u32 {
+    pub(crate) fn table_index_of_units(&self, u: f64, v: f64) -> u32 {
         self.indexer().index(u, v)
     }
 
-    /// [`LikelihoodField::cell_of_units`] as a value, for loops over many points.
+    /// [`LikelihoodField::table_index_of_units`] as a value, for loops over many points.
     #[inline]
     pub(crate) fn indexer(&self) -> CellIndexer {
         self.distances.indexer(self.far)
     }
 
     /// `ln p` per cell (row by row, as [`DistanceField::cells`]), then `ln p` beyond the
-    /// raster: the table that [`LikelihoodField::cell_of_units`] indexes.
+    /// raster: the table that [`LikelihoodField::table_index_of_units`] indexes.
     #[inline]
     pub(crate) fn log_p(&self) -> &[f32] {
         &self.log_p

@@ -340,7 +340,7 @@ pub struct Mcl {
     log_likelihood: Vec<f64>,
     resampled: Vec<Pose>,
     /// Scratch of the weighting.
-    weighing: Weighing,
+    weighting: WeightingScratch,
     w_slow: f64,
     w_fast: f64,
 }
@@ -392,7 +392,7 @@ impl Mcl {
             weights: vec![1.0 / n as f64; n],
             log_likelihood: vec![0.0; n],
             resampled: Vec::with_capacity(n),
-            weighing: Weighing::default(),
+            weighting: WeightingScratch::default(),
             w_slow: 0.0,
             w_fast: 0.0,
         };
@@ -494,7 +494,7 @@ impl Mcl {
         let (particles, ll, scratch) = (
             &self.particles,
             &mut self.log_likelihood,
-            &mut self.weighing,
+            &mut self.weighting,
         );
         let best = weigh(field, particles, points, arc, scratch, ll);
         // The averages w_slow and w_fast follow the weighted mean of the per-beam geometric
@@ -509,7 +509,7 @@ impl Mcl {
         for (w, ll) in self.weights.iter_mut().zip(self.log_likelihood.iter()) {
             let per_beam = libm::exp((ll - best) / beams);
             w_avg += *w * per_beam;
-            *w *= per_beam.powi(n_beams as i32);
+            *w *= power(per_beam, n_beams);
             total += *w;
         }
         w_avg *= libm::exp(best / beams);
@@ -618,10 +618,10 @@ impl Mcl {
     }
 }
 
-/// The scratch of [`weigh_beams`], one entry per particle in each array (one array per quantity,
-/// so that the loops over the particles compile to vector instructions).
+/// The scratch of [`weigh_beams`], one entry per particle of a block in each array (one array
+/// per quantity, so that the loops over the particles compile to vector instructions).
 #[derive(Debug, Clone, Default)]
-struct Weighing {
+struct WeightingScratch {
     /// The particles' positions in cell units, and the cosines and sines of their headings.
     u: Vec<f64>,
     v: Vec<f64>,
@@ -644,7 +644,7 @@ fn weigh(
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
-    scratch: &mut Weighing,
+    scratch: &mut WeightingScratch,
     log_likelihood: &mut [f64],
 ) -> f64 {
     #[cfg(target_arch = "x86_64")]
@@ -663,7 +663,7 @@ fn weigh_avx2(
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
-    scratch: &mut Weighing,
+    scratch: &mut WeightingScratch,
     log_likelihood: &mut [f64],
 ) -> f64 {
     weigh_arcs(field, particles, points, arc, scratch, log_likelihood)
@@ -677,14 +677,41 @@ fn weigh_arcs(
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
-    scratch: &mut Weighing,
+    scratch: &mut WeightingScratch,
     log_likelihood: &mut [f64],
 ) -> f64 {
     match arc {
-        1 => weigh_beams(field, particles, points, 1, scratch, log_likelihood),
-        3 => weigh_beams(field, particles, points, 3, scratch, log_likelihood),
-        _ => weigh_beams(field, particles, points, arc, scratch, log_likelihood),
+        1 => weigh_blocks(field, particles, points, 1, scratch, log_likelihood),
+        3 => weigh_blocks(field, particles, points, 3, scratch, log_likelihood),
+        _ => weigh_blocks(field, particles, points, arc, scratch, log_likelihood),
     }
+}
+
+/// Particles per block of [`weigh_beams`]: the scratch of a block (four `f64`, `arc` cells
+/// and a sum per particle; 24 KB with the default 3 arc points) stays in the L1 data cache
+/// through the beams' passes, and a filter's scratch does not grow with its particles.
+const BLOCK: usize = 512;
+
+/// [`weigh_beams`] block by block of [`BLOCK`] particles; returns the largest
+/// log-likelihood. Each particle's is computed from its own pose alone, so the blocks do not
+/// change it.
+#[inline(always)]
+fn weigh_blocks(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    points: &[[f64; 2]],
+    arc: usize,
+    scratch: &mut WeightingScratch,
+    log_likelihood: &mut [f64],
+) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for (block, lls) in particles
+        .chunks(BLOCK)
+        .zip(log_likelihood.chunks_mut(BLOCK))
+    {
+        best = best.max(weigh_beams(field, block, points, arc, scratch, lls));
+    }
+    best
 }
 
 /// Stores in `log_likelihood` each particle's log-likelihood of the beams, `arc` points each
@@ -705,11 +732,11 @@ fn weigh_beams(
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
-    scratch: &mut Weighing,
+    scratch: &mut WeightingScratch,
     log_likelihood: &mut [f64],
 ) -> f64 {
     let n = particles.len();
-    let Weighing {
+    let WeightingScratch {
         u,
         v,
         cos,
@@ -759,6 +786,20 @@ fn weigh_beams(
         best = best.max(*ll);
     }
     best
+}
+
+/// `x` to the power `n` by repeated squaring: the same operations in every build
+/// (`f64::powi` leaves its precision to the platform and the compiler).
+fn power(x: f64, n: usize) -> f64 {
+    let (mut result, mut base, mut n) = (1.0, x, n);
+    while n > 0 {
+        if n & 1 == 1 {
+            result *= base;
+        }
+        base *= base;
+        n >>= 1;
+    }
+    result
 }
 
 /// The cells of `distances` whose centres lie in the `width × height` area at least
@@ -820,8 +861,9 @@ mod tests {
     }
 
     /// The portable weighting, and where the CPU has it the AVX2 one, give the reference's
-    /// log-likelihoods bit for bit, for particles in and around the raster (37 of them: the
-    /// vector loops' remainders too) and 1, 3 and 5 arc points.
+    /// log-likelihoods bit for bit, for particles in and around the raster — 37 of them (the
+    /// vector loops' remainders) and 1100 (two whole blocks and a part) — and 1, 3 and 5 arc
+    /// points, with one scratch reused throughout.
     #[test]
     fn every_weighting_path_is_the_endpoint_by_endpoint_model_bit_for_bit() {
         let maze = Scene::builtin("maze4x4").unwrap();
@@ -830,34 +872,49 @@ mod tests {
         let field = map.likelihood_field();
         let scale = 1.0 / field.distances().resolution();
         let mut rng = Rng::new(11);
-        let particles: Vec<Pose> = (0..37)
-            .map(|_| {
-                let x = rng.uniform() * (maze.width() + 3.0) - 1.5;
-                let y = rng.uniform() * (maze.height() + 3.0) - 1.5;
-                Pose::new(x, y, (rng.uniform() - 0.5) * std::f64::consts::TAU)
-            })
-            .collect();
-        for arc in [1, 3, 5] {
-            let points: Vec<[f64; 2]> = (0..7 * arc)
+        let mut scratch = WeightingScratch::default();
+        for n in [37, 2 * BLOCK + 76] {
+            let particles: Vec<Pose> = (0..n)
                 .map(|_| {
-                    let (r, a) = (rng.uniform() * SONAR_RANGE, rng.uniform() * 7.0);
-                    [r * a.cos() * scale, r * a.sin() * scale]
+                    let x = rng.uniform() * (maze.width() + 3.0) - 1.5;
+                    let y = rng.uniform() * (maze.height() + 3.0) - 1.5;
+                    Pose::new(x, y, (rng.uniform() - 0.5) * std::f64::consts::TAU)
                 })
                 .collect();
-            let want = reference(field, &particles, &points, arc);
-            let mut got = vec![0.0; particles.len()];
-            let mut scratch = Weighing::default();
-            let best = weigh_arcs(field, &particles, &points, arc, &mut scratch, &mut got);
-            assert_eq!(got, want, "portable, arc {arc}");
-            assert_eq!(best, want.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                got.fill(0.0);
-                // SAFETY: the CPU has AVX2, checked just above.
-                let best =
-                    unsafe { weigh_avx2(field, &particles, &points, arc, &mut scratch, &mut got) };
-                assert_eq!(got, want, "avx2, arc {arc}");
-                assert_eq!(best, want.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            for arc in [3, 1, 5] {
+                let points: Vec<[f64; 2]> = (0..7 * arc)
+                    .map(|_| {
+                        let (r, a) = (rng.uniform() * SONAR_RANGE, rng.uniform() * 7.0);
+                        [r * a.cos() * scale, r * a.sin() * scale]
+                    })
+                    .collect();
+                let want = reference(field, &particles, &points, arc);
+                let want_best = want.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let mut got = vec![0.0; n];
+                let best = weigh_arcs(field, &particles, &points, arc, &mut scratch, &mut got);
+                assert_eq!(got, want, "portable, {n} particles, arc {arc}");
+                assert_eq!(best, want_best);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    got.fill(0.0);
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    let best = unsafe {
+                        weigh_avx2(field, &particles, &points, arc, &mut scratch, &mut got)
+                    };
+                    assert_eq!(got, want, "avx2, {n} particles, arc {arc}");
+                    assert_eq!(best, want_best);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn power_is_repeated_multiplication() {
+        for n in 0..=16 {
+            for x in [0.0, 1e-300, 0.3, 0.999, 1.0] {
+                let product = (0..n).fold(1.0f64, |p, _| p * x);
+                let got = power(x, n);
+                assert!((got - product).abs() <= 1e-14 * product + 1e-300, "{x}^{n}");
             }
         }
     }
