@@ -6,7 +6,7 @@
 mod common;
 
 use ibsr_core::Rng;
-use ibsr_sim::localisation::{DistanceField, Mcl, MclConfig};
+use ibsr_sim::localisation::{DistanceField, LikelihoodField, Mcl, MclConfig};
 use ibsr_sim::odometry::{DeadReckoning, OdometryNoise};
 use ibsr_sim::pose::wrap_angle;
 use ibsr_sim::robot::turning_radius;
@@ -523,9 +523,64 @@ fn cell_index_of_units_is_the_floor_of_the_coordinates_inside_the_raster() {
     }
 }
 
+/// The sensor model written out, one endpoint at a time: arc points of radius r across each
+/// cone of a reading below the range in the robot frame (cell units), turned and moved by
+/// the particle; a beam's log-likelihood is its likeliest point's, summed over the beams.
+/// The filter takes its sines and cosines from libm. Also returns how many endpoints fell
+/// outside the raster.
+fn model_log_likelihoods(
+    field: &LikelihoodField,
+    particles: &[Pose],
+    readings: &[f64; 16],
+    arc: usize,
+) -> (Vec<f64>, usize) {
+    use ibsr_sim::robot::{SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
+    let scale = 1.0 / field.distances().resolution();
+    let mut beams: Vec<Vec<[f64; 2]>> = Vec::new();
+    for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
+        if !(*r >= 0.0 && *r < SONAR_RANGE) {
+            continue;
+        }
+        beams.push(
+            (0..arc)
+                .map(|k| {
+                    let offset = if arc == 1 {
+                        0.0
+                    } else {
+                        SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
+                    };
+                    let (s, c) = libm::sincos(m.angle + offset);
+                    [(m.x + r * c) * scale, (m.y + r * s) * scale]
+                })
+                .collect(),
+        );
+    }
+    let mut outside = 0;
+    let lls = particles
+        .iter()
+        .map(|p| {
+            let (s, c) = libm::sincos(p.theta);
+            let [u, v] = field.distances().to_cell_units([p.x, p.y]);
+            let mut sum = 0.0f32;
+            for beam in &beams {
+                let mut beam_ll = f32::NEG_INFINITY;
+                for e in beam {
+                    let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
+                    let index = field.distances().cell_index_of_units(eu, ev);
+                    outside += usize::from(index.is_none());
+                    beam_ll = beam_ll.max(field.log_likelihood_of_units(eu, ev));
+                }
+                sum += beam_ll;
+            }
+            f64::from(sum)
+        })
+        .collect();
+    (lls, outside)
+}
+
 #[test]
 fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
-    use ibsr_sim::robot::{N_SONARS, SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
+    use ibsr_sim::robot::{N_SONARS, SONAR_RANGE};
     let (map, w, h) = maze_map();
     let targets: Vec<SonarTarget> = map.iter().map(SonarTarget::new).collect();
     // Near the south-west corner, particles spread widely: some endpoints leave the raster.
@@ -547,51 +602,8 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
         let particles = mcl.particles().to_vec();
         mcl.update(&readings, &mut Rng::new(0));
         assert_eq!(mcl.particles(), &particles[..], "arc {arc}: resampled");
-        // The model written out, one endpoint at a time: arc points of radius r across
-        // each cone in the robot frame (cell units), turned and moved by the particle; a
-        // beam's log-likelihood is its likeliest point's, summed over the beams. The filter
-        // takes its sines, cosines and exponentials from libm (the same bits everywhere).
-        let field = mcl.likelihood_field();
-        let scale = 1.0 / field.distances().resolution();
-        let mut beams: Vec<Vec<[f64; 2]>> = Vec::new();
-        for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
-            if !(*r >= 0.0 && *r < SONAR_RANGE) {
-                continue;
-            }
-            beams.push(
-                (0..arc)
-                    .map(|k| {
-                        let offset = if arc == 1 {
-                            0.0
-                        } else {
-                            SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
-                        };
-                        let (s, c) = libm::sincos(m.angle + offset);
-                        [(m.x + r * c) * scale, (m.y + r * s) * scale]
-                    })
-                    .collect(),
-            );
-        }
-        let mut outside = 0;
-        let lls: Vec<f64> = particles
-            .iter()
-            .map(|p| {
-                let (s, c) = libm::sincos(p.theta);
-                let [u, v] = field.distances().to_cell_units([p.x, p.y]);
-                let mut sum = 0.0f32;
-                for beam in &beams {
-                    let mut beam_ll = f32::NEG_INFINITY;
-                    for e in beam {
-                        let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
-                        let index = field.distances().cell_index_of_units(eu, ev);
-                        outside += usize::from(index.is_none());
-                        beam_ll = beam_ll.max(field.log_likelihood_of_units(eu, ev));
-                    }
-                    sum += beam_ll;
-                }
-                f64::from(sum)
-            })
-            .collect();
+        let (lls, outside) =
+            model_log_likelihoods(mcl.likelihood_field(), &particles, &readings, arc);
         assert!(outside > 0, "arc {arc}: no endpoint left the raster");
         let best = lls.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let n = particles.len() as f64;
@@ -615,4 +627,68 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
             );
         }
     }
+}
+
+#[test]
+fn likelihood_averages_follow_the_mean_per_beam_likelihood() {
+    use ibsr_sim::robot::{N_SONARS, SONAR_RANGE};
+    let (map, w, h) = maze_map();
+    let targets: Vec<SonarTarget> = map.iter().map(SonarTarget::new).collect();
+    let truth = Pose::new(0.75, 0.75, 0.3);
+    let mut readings = [0.0; N_SONARS];
+    ring_readings(truth, &targets, &mut readings);
+    let beams = readings.iter().filter(|r| **r < SONAR_RANGE).count();
+    assert!(beams >= 4);
+    let config = MclConfig {
+        particles: 200,
+        resample_threshold: 0.0, // never: the particles stay put
+        initial_std_xy: 0.2,
+        initial_std_theta: 0.5,
+        ..MclConfig::default()
+    };
+    let mut mcl = Mcl::new(&map, w, h, config, Some(truth), &mut Rng::new(4)).unwrap();
+    assert_eq!(mcl.likelihood_averages(), (0.0, 0.0));
+    let particles = mcl.particles().to_vec();
+    let (lls, _) = model_log_likelihoods(mcl.likelihood_field(), &particles, &readings, 3);
+    // The weighted mean over the particles of p_i^(1/beams), p_i = exp(ll_i).
+    let mean_per_beam = |weights: &[f64]| -> f64 {
+        weights
+            .iter()
+            .zip(&lls)
+            .map(|(w, ll)| w * (ll / beams as f64).exp())
+            .sum()
+    };
+    let close = |got: f64, want: f64| (got - want).abs() <= 1e-12 * want.abs();
+    // The first update starts both averages at the measured value.
+    let first = mean_per_beam(&vec![1.0 / 200.0; 200]);
+    mcl.update(&readings, &mut Rng::new(0));
+    let (slow, fast) = mcl.likelihood_averages();
+    assert!(
+        close(slow, first) && close(fast, first),
+        "{slow} {fast} vs {first}"
+    );
+    // The next moves each towards the new value at its own rate.
+    let second = mean_per_beam(mcl.weights());
+    mcl.update(&readings, &mut Rng::new(0));
+    let (slow, fast) = mcl.likelihood_averages();
+    let want_slow = first + config.alpha_slow * (second - first);
+    let want_fast = first + config.alpha_fast * (second - first);
+    assert!(
+        close(slow, want_slow),
+        "w_slow {slow}, expected {want_slow}"
+    );
+    assert!(
+        close(fast, want_fast),
+        "w_fast {fast}, expected {want_fast}"
+    );
+    assert!(
+        second > first,
+        "the weights favour the particles that explain the readings"
+    );
+    // Without a reading below the range nothing changes.
+    mcl.update(&[SONAR_RANGE; N_SONARS], &mut Rng::new(0));
+    assert_eq!(mcl.likelihood_averages(), (slow, fast));
+    // A reset forgets them.
+    mcl.reset(Some(truth), &mut Rng::new(5));
+    assert_eq!(mcl.likelihood_averages(), (0.0, 0.0));
 }

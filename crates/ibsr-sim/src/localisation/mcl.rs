@@ -453,6 +453,16 @@ impl Mcl {
         &self.weights
     }
 
+    /// The slow and the fast averages `(w_slow, w_fast)` of the measurement likelihood
+    /// (augmented MCL; both 0 after a reset, until the first update with readings): when the
+    /// fast one falls below the slow one, resampling replaces a fraction
+    /// `1 − w_fast/w_slow` of the particles by random free poses. What each update averages
+    /// is the weighted mean over the particles of the per-beam geometric mean likelihood
+    /// `p_i^(1/beams)` (see [`Mcl::update`]).
+    pub fn likelihood_averages(&self) -> (f64, f64) {
+        (self.w_slow, self.w_fast)
+    }
+
     /// The motion update: moves every particle by its own noisy sample of the odometry
     /// increment from `odometry_prev` to `odometry_next` (the odometry's estimates of the
     /// pose before and after the step).
