@@ -78,6 +78,15 @@ impl LocalisationConfig {
         }
     }
 
+    /// The filter's configuration: `mcl`, its motion model the odometry's noise unless
+    /// `mcl.motion` is set.
+    pub fn filter(&self) -> MclConfig {
+        MclConfig {
+            motion: Some(self.mcl.motion.unwrap_or(self.odometry)),
+            ..self.mcl
+        }
+    }
+
     /// Checks the odometry noise and the filter's parameters (the errors name `odometry.…`
     /// and `mcl.…`).
     pub fn validate(&self) -> Result<()> {
@@ -136,7 +145,7 @@ impl Localiser {
                     .mcl_map(scene, &config.mcl)
                     .map_err(|e| prefix_field(e, "mcl."))?;
                 Some(Box::new(
-                    Mcl::with_map(map, config.mcl, Some(start), &mut rng)
+                    Mcl::with_map(map, config.filter(), Some(start), &mut rng)
                         .map_err(|e| prefix_field(e, "mcl."))?,
                 ))
             }

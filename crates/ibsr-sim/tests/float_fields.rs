@@ -241,7 +241,11 @@ fn odometry_and_localisation_floats_reject_what_the_simulator_cannot_use() {
     }
     type MclEdit = fn(&mut MclConfig, f64);
     let fields: [(&str, MclEdit); 12] = [
-        ("motion.alpha[0]", |c, v| c.motion.alpha[0] = v),
+        ("motion.alpha[0]", |c, v| {
+            c.motion
+                .get_or_insert(ibsr_sim::localisation::DEFAULT_MOTION)
+                .alpha[0] = v
+        }),
         ("z_hit", |c, v| c.z_hit = v),
         ("z_rand", |c, v| c.z_rand = v),
         ("sigma_hit", |c, v| c.sigma_hit = v),

@@ -231,7 +231,8 @@ fn track(
 
 #[test]
 fn converges_from_a_known_start_and_stays_within_the_bound() {
-    // Measured worst errors after step 5: 0.076, 0.083, 0.086, 0.095 m for seeds 0–3.
+    // Measured worst errors after step 5: 0.104, 0.097, 0.100, 0.066 m for seeds 0–3 (0.076,
+    // 0.083, 0.086, 0.095 m with the motion model's earlier Box–Muller deviates).
     let route = maze_route();
     for seed in 0..4 {
         let (errors, mcl) = track(&route, &[], Some(route[0]), MclConfig::default(), seed);
@@ -304,7 +305,8 @@ fn recovers_from_a_kidnapping() {
 
 #[test]
 fn localises_globally_from_a_uniform_start() {
-    // Measured: under the bound for good after 12 of 345 steps.
+    // Measured: under the bound for good after 23 of 345 steps (12 with the motion model's
+    // earlier Box–Muller deviates).
     let route = maze_route();
     let config = MclConfig {
         particles: 2000,
@@ -365,9 +367,9 @@ fn bad_configuration_is_rejected_by_field_name() {
         (MclConfig { particles: 0, ..d }, "particles"),
         (
             MclConfig {
-                motion: OdometryNoise {
+                motion: Some(OdometryNoise {
                     alpha: [0.0, -1.0, 0.0, 0.0],
-                },
+                }),
                 ..d
             },
             "motion.alpha[1]",
@@ -468,7 +470,7 @@ fn bad_configuration_is_rejected_by_field_name() {
     assert!(serde_json::from_str::<MclConfig>(r#"{"partcles": 100}"#).is_err());
     let parsed: MclConfig =
         serde_json::from_str(r#"{"motion": {"alpha": [0.1, 0, 0, 0]}}"#).unwrap();
-    assert_eq!(parsed.motion.alpha, [0.1, 0.0, 0.0, 0.0]);
+    assert_eq!(parsed.motion.map(|m| m.alpha), Some([0.1, 0.0, 0.0, 0.0]));
 }
 
 #[test]

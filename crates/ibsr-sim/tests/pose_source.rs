@@ -119,8 +119,10 @@ fn odometry_drifts_more_with_more_noise_and_mcl_corrects_it() {
     let small = mean_error(&with_alpha("odometry", 0.005));
     let large = mean_error(&with_alpha("odometry", 0.05));
     let mcl = mean_error(&with_alpha("mcl", 0.05));
-    // Measured (seeds 0–7, 60 random moves): α 0.005 → 0.99 m, α 0.05 → 2.45 m, MCL at
-    // α 0.05 → 1.43 m (the maze's repeated corridors fool the filter at times).
+    eprintln!("odometry α 0.005 {small:.3} m, α 0.05 {large:.3} m, mcl α 0.05 {mcl:.3} m");
+    // Measured (seeds 0–7, 60 random moves): α 0.005 → 1.14 m, α 0.05 → 2.16 m, MCL at
+    // α 0.05 → 1.49 m (the maze's repeated corridors fool the filter at times). With the
+    // motion model's earlier Box–Muller deviates: 0.99, 2.45 and 1.43 m.
     assert!(small < large, "drift {small} (α 0.005) vs {large} (α 0.05)");
     assert!(mcl < large, "mcl {mcl} vs odometry {large} at α 0.05");
 }
@@ -222,4 +224,49 @@ fn bad_localisation_settings_are_rejected_by_name() {
     assert_eq!(field(config), "mcl.free_clearance");
     let wheels = WheelsTaskConfig::from_json(r#"{"mcl": {"particle": 3}}"#).unwrap_err();
     assert!(wheels.to_string().contains("particle"), "{wheels}");
+}
+
+#[test]
+fn the_filter_models_the_tasks_odometry_noise_unless_told_otherwise() {
+    let motion = |alpha: &str| {
+        format!(
+            r#"{{"pose_source": "mcl", "odometry": {{"alpha": [0.001, 0.001, 0.001, 0.001]}}, "mcl": {{"motion": {{"alpha": {alpha}}}}}}}"#
+        )
+    };
+    let unset = with_alpha("mcl", 0.001);
+    let same = motion("[0.001, 0.001, 0.001, 0.001]");
+    let wide = motion("[0.05, 0.05, 0.05, 0.02]"); // DEFAULT_MOTION, a filter's on its own
+    // Unset is the odometry's own model, bit for bit; another model is another filter.
+    let (mut a, mut b, mut c) = (grid(&unset), grid(&same), grid(&wide));
+    assert_eq!(rollout(&mut a, 3, 40), rollout(&mut b, 3, 40));
+    assert_eq!(a.localisation_errors(), b.localisation_errors());
+    rollout(&mut c, 3, 40);
+    assert_ne!(a.localisation_errors(), c.localisation_errors());
+    // Where it matters: a sparse scene (the robustness study's base, 7 sticks in 6 x 6 m),
+    // where the 1 m sonar often sees nothing and a model wider than the robot's drift
+    // spreads the particles for nothing. Mean error over seeds 0–7 of 200 random moves.
+    let scene = ibsr_sim::generate::generate(&ibsr_sim::generate::GenerateOptions {
+        kind: ibsr_sim::generate::SceneKind::Scatter,
+        width: 6.0,
+        height: 6.0,
+        density: 0.1,
+        seed: 7,
+        ..Default::default()
+    })
+    .unwrap();
+    let error = |json: &str| {
+        let mut task =
+            GridTask::new(scene.clone(), GridTaskConfig::from_json(json).unwrap()).unwrap();
+        let mut total = 0.0;
+        for seed in 0..8 {
+            rollout(&mut task, seed, 200);
+            let e = task.localisation_errors();
+            total += e.iter().sum::<f64>() / e.len() as f64 / 8.0;
+        }
+        total
+    };
+    let (matched, wider) = (error(&unset), error(&wide));
+    // Measured: matched 0.50 m, wide 2.25 m.
+    eprintln!("mean error in the scatter scene: matched {matched:.3} m, wide {wider:.3} m");
+    assert!(matched < 0.5 * wider, "matched {matched} vs wide {wider}");
 }

@@ -58,8 +58,8 @@ ALPHA_LEVELS = (0.0, 0.001, 0.005, 0.02, 0.05)
 #: The pose sources compared at the odometry noise :data:`MCL_ALPHA`.
 POSE_SOURCES = ("truth", "odometry", "mcl")
 #: The odometry noise of the pose-source factor (a level of :data:`ALPHA_LEVELS`, so the
-#: odometry point is shared): within what the MCL filter's motion model assumes (its
-#: default ``mcl.motion.alpha``, [0.05, 0.05, 0.05, 0.02]).
+#: odometry point is shared); the MCL filter's motion model is that same noise (its
+#: ``mcl.motion`` left unset: the task's ``odometry.alpha``).
 MCL_ALPHA = 0.005
 #: Levels of the obstacle density of the generated scatter scene (``density`` of
 #: ``ibsr.Scene.generate``: 2 sticks per m² at 1; 0.1 is 7 sticks in 6 x 6 m, about the

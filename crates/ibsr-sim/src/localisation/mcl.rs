@@ -36,10 +36,14 @@ pub const MAX_ARC_POINTS: usize = 9;
 pub struct MclConfig {
     /// Number of particles (default 500; 1 ..= [`MAX_PARTICLES`]).
     pub particles: usize,
-    /// The motion model's noise, applied per particle in [`Mcl::predict`] (default α =
-    /// `[0.05, 0.05, 0.05, 0.02]`: somewhat more than the odometry is expected to have, so
-    /// that the particles cover its drift).
-    pub motion: OdometryNoise,
+    /// The motion model's noise, applied per particle in [`Mcl::predict`]. `None` (the
+    /// default): in a task, the task's own odometry noise (`odometry.alpha`: the filter knows
+    /// its robot's odometry model, as a calibrated one would); for a filter built on its own,
+    /// [`DEFAULT_MOTION`]. A motion model much wider than the odometry's noise spreads the
+    /// particles faster than the robot drifts: in the tasks' sparse scenes, where the 1 m
+    /// sonar often sees nothing, that made the estimate worse than dead reckoning
+    /// (docs/design.md §6.2).
+    pub motion: Option<OdometryNoise>,
     /// Weight of the Gaussian "hit" part of the sensor model (default 0.8; in [0, 1]).
     pub z_hit: f64,
     /// Weight of the uniform "random reading" part (default 0.2; in [0, 1]; `z_hit + z_rand`
@@ -83,13 +87,18 @@ pub struct MclConfig {
     pub initial_std_theta: f64,
 }
 
+/// The motion model of a filter built on its own whose configuration leaves
+/// [`MclConfig::motion`] unset: α = `[0.05, 0.05, 0.05, 0.02]`, a wide model for odometry
+/// of unknown quality.
+pub const DEFAULT_MOTION: OdometryNoise = OdometryNoise {
+    alpha: [0.05, 0.05, 0.05, 0.02],
+};
+
 impl Default for MclConfig {
     fn default() -> Self {
         MclConfig {
             particles: 500,
-            motion: OdometryNoise {
-                alpha: [0.05, 0.05, 0.05, 0.02],
-            },
+            motion: None,
             z_hit: 0.8,
             z_rand: 0.2,
             sigma_hit: 0.1,
@@ -125,7 +134,9 @@ impl MclConfig {
                 format!("must be in 1..={MAX_PARTICLES}"),
             ));
         }
-        self.motion.check("motion.alpha")?;
+        if let Some(motion) = &self.motion {
+            motion.check("motion.alpha")?;
+        }
         check_unit("z_hit", self.z_hit)?;
         check_unit("z_rand", self.z_rand)?;
         if self.z_hit + self.z_rand <= 0.0 {
@@ -468,7 +479,8 @@ impl Mcl {
     /// pose before and after the step).
     pub fn predict(&mut self, odometry_prev: Pose, odometry_next: Pose, rng: &mut Rng) {
         let inc = OdometryIncrement::between(odometry_prev, odometry_next);
-        self.config.motion.move_all(&inc, &mut self.particles, rng);
+        let motion = self.config.motion.unwrap_or(DEFAULT_MOTION);
+        motion.move_all(&inc, &mut self.particles, rng);
     }
 
     /// The measurement update with the 16 sonar readings (m; readings at or above the sonar
