@@ -156,34 +156,14 @@ impl DistanceField {
     #[inline]
     pub fn cell_index_of_units(&self, u: f64, v: f64) -> Option<usize> {
         // No cell has the index u32::MAX: there are at most 2^24.
-        let index = self.cell_index_of_units_or(u, v, u32::MAX);
+        let index = self.indexer(u32::MAX).index(u, v);
         (index != u32::MAX).then_some(index as usize)
     }
 
-    /// [`DistanceField::cell_index_of_units`] without a branch: the index, or `outside` for a
-    /// point outside the raster (or NaN), so that a loop over many points compiles to vector
-    /// instructions (a particle filter's weighting, where `outside` indexes one extra entry
-    /// of a table holding the value beyond the raster).
-    ///
-    /// ```
-    /// use ibsr_sim::{localisation::DistanceField, Obstacle};
-    /// let wall = Obstacle::axis_aligned([1.0, 0.5], [0.1, 1.0]);
-    /// let field = DistanceField::new(&[wall], 2.0, 1.0, 0.02, 0.5)?;
-    /// let outside = field.cells().len() as u32;
-    /// assert_eq!(field.cell_index_of_units_or(3.5, 2.0, outside), 2 * field.shape().0 as u32 + 3);
-    /// assert_eq!(field.cell_index_of_units_or(-0.5, 2.0, outside), outside);
-    /// assert_eq!(field.cell_index_of_units_or(f64::NAN, 2.0, outside), outside);
-    /// # Ok::<(), ibsr_sim::SimError>(())
-    /// ```
-    #[inline]
-    pub fn cell_index_of_units_or(&self, u: f64, v: f64, outside: u32) -> u32 {
-        self.indexer(outside).index(u, v)
-    }
-
-    /// What [`DistanceField::cell_index_of_units_or`] needs of the field, as a value: a loop
-    /// that holds it in a local keeps it in registers, where the field's own members would be
-    /// loaded again at every point when the compiler cannot tell that the loop's output does
-    /// not overlap the field.
+    /// [`DistanceField::cell_index_of_units`] as a value that gives `outside` for a point
+    /// outside the raster: a loop that holds it in a local keeps it in registers, where the
+    /// field's own members would be loaded again at every point when the compiler cannot tell
+    /// that the loop's output does not overlap the field.
     #[inline]
     pub(crate) fn indexer(&self, outside: u32) -> CellIndexer {
         CellIndexer {
@@ -219,7 +199,8 @@ impl DistanceField {
     }
 }
 
-/// [`DistanceField::cell_index_of_units_or`] of one field ([`DistanceField::indexer`]).
+/// The cell index of a point in cell units without a branch, for loops over many points
+/// that the compiler turns into vector instructions ([`DistanceField::indexer`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct CellIndexer {
     extent: [f64; 2],

@@ -67,27 +67,21 @@ impl LikelihoodField {
     }
 
     /// [`LikelihoodField::log_likelihood`] of a point in cell units
-    /// ([`DistanceField::to_cell_units`]): what a filter's inner loop calls.
+    /// ([`DistanceField::to_cell_units`]).
     #[inline]
     pub fn log_likelihood_of_units(&self, u: f64, v: f64) -> f32 {
-        self.log_p[self.table_index_of_units(u, v) as usize]
+        self.log_p[self.indexer().index(u, v) as usize]
     }
 
-    /// The index into [`LikelihoodField::log_p`] of a point in cell units: its cell's, or
-    /// the entry beyond the raster's.
-    #[inline]
-    pub(crate) fn table_index_of_units(&self, u: f64, v: f64) -> u32 {
-        self.indexer().index(u, v)
-    }
-
-    /// [`LikelihoodField::table_index_of_units`] as a value, for loops over many points.
+    /// The index into [`LikelihoodField::log_p`] of a point in cell units, as a value for
+    /// loops over many points: its cell's, or the entry beyond the raster's.
     #[inline]
     pub(crate) fn indexer(&self) -> CellIndexer {
         self.distances.indexer(self.far)
     }
 
     /// `ln p` per cell (row by row, as [`DistanceField::cells`]), then `ln p` beyond the
-    /// raster: the table that [`LikelihoodField::table_index_of_units`] indexes.
+    /// raster: the table that [`LikelihoodField::indexer`] indexes.
     #[inline]
     pub(crate) fn log_p(&self) -> &[f32] {
         &self.log_p
