@@ -61,22 +61,39 @@ fn sleeping_counts_as_wall_time_not_cpu_time() {
     );
 }
 
-#[test]
-fn the_thread_clock_advances_with_work_only() {
-    let t0 = thread_cpu_time();
-    std::thread::sleep(Duration::from_millis(30));
-    let asleep = thread_cpu_time() - t0;
-    assert!(asleep < Duration::from_millis(10), "{asleep:?}");
-    let t1 = thread_cpu_time();
+/// Spins for `span` of wall time, so that the calling thread is on the CPU throughout.
+fn spin_for(span: Duration) {
     let start = std::time::Instant::now();
     let mut x = 1u64;
-    while start.elapsed() < Duration::from_millis(30) {
+    while start.elapsed() < span {
         x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
     }
-    // Busy for 30 ms of wall time: at least some of it on the CPU, never more than all of it.
+}
+
+#[test]
+fn the_thread_clock_advances_with_work_only() {
+    // Asleep while another thread of the process works: a process-wide CPU clock would
+    // advance by about the other thread's 30 ms, the thread's own by (almost) nothing.
+    let t0 = thread_cpu_time();
+    let worker = std::thread::spawn(|| spin_for(Duration::from_millis(30)));
+    std::thread::sleep(Duration::from_millis(30));
+    worker.join().unwrap();
+    let asleep = thread_cpu_time() - t0;
+    assert!(asleep < Duration::from_millis(10), "{asleep:?}");
+
+    // Busy for 30 ms of wall time: at least some of it on the CPU, and not more than the wall
+    // time around it. The wall clock brackets both CPU readings, but the two clocks come from
+    // different sources (the scheduler's clock and CLOCK_MONOTONIC, which NTP may slew by up
+    // to 500 ppm), and a CI run once read 30.001086 ms of CPU time against a later, smaller
+    // wall reading: the bound allows 1 % and 1 ms, far below a second thread's 30 ms.
+    let wall = std::time::Instant::now();
+    let t1 = thread_cpu_time();
+    spin_for(Duration::from_millis(30));
     let busy = thread_cpu_time() - t1;
+    let around = wall.elapsed();
+    assert!(busy > Duration::from_millis(1), "{busy:?}");
     assert!(
-        busy > Duration::from_millis(1) && busy <= start.elapsed(),
-        "{busy:?}"
+        busy <= around + around / 100 + Duration::from_millis(1),
+        "{busy:?} of CPU time in {around:?}"
     );
 }
