@@ -360,6 +360,55 @@ fn estimate_is_the_weighted_circular_mean() {
 }
 
 #[test]
+fn spread_is_the_weighted_rms_distance_and_circular_deviation() {
+    let (map, w, h) = maze_map();
+    let config = MclConfig {
+        particles: 300,
+        initial_std_xy: 0.2,
+        initial_std_theta: 0.4,
+        resample_threshold: 0.0,
+        ..MclConfig::default()
+    };
+    let mut rng = Rng::new(5);
+    let mut mcl = Mcl::new(&map, w, h, config, Some(Pose::new(1.0, 1.0, 3.0)), &mut rng).unwrap();
+    // The definitions written out: the weighted mean position and heading vector, the
+    // weighted mean squared distance from that position, R the mean vector's length.
+    let written_out = |mcl: &Mcl| {
+        let (ps, ws) = (mcl.particles(), mcl.weights());
+        let total: f64 = ws.iter().sum();
+        let mean = |f: &dyn Fn(&Pose) -> f64| -> f64 {
+            ps.iter().zip(ws).map(|(p, w)| w * f(p)).sum::<f64>() / total
+        };
+        let (mx, my) = (mean(&|p| p.x), mean(&|p| p.y));
+        let (ms, mc) = (mean(&|p| p.theta.sin()), mean(&|p| p.theta.cos()));
+        let rms = mean(&|p| (p.x - mx).powi(2) + (p.y - my).powi(2)).sqrt();
+        (rms, (-2.0 * ms.hypot(mc).ln()).sqrt())
+    };
+    let close = |mcl: &Mcl| {
+        let (spread, (rms, circular)) = (mcl.spread(), written_out(mcl));
+        assert!((spread.position - rms).abs() < 1e-9, "{spread:?} vs {rms}");
+        assert!(
+            (spread.heading - circular).abs() < 1e-9,
+            "{spread:?} vs {circular}"
+        );
+        spread
+    };
+    // Equal weights: about the initial deviations, √2·0.2 m of distance and 0.4 rad.
+    let initial = close(&mcl);
+    assert!((0.25..0.32).contains(&initial.position), "{initial:?}");
+    assert!((0.35..0.45).contains(&initial.heading), "{initial:?}");
+    // Readings make the weights unequal (a threshold of 0 never resamples them away) and
+    // the weighted spread smaller.
+    mcl.update(&[0.4; ibsr_sim::robot::N_SONARS], &mut rng);
+    assert!(mcl.weights().iter().any(|&w| w != mcl.weights()[0]));
+    let weighed = close(&mcl);
+    assert!(
+        weighed.position < initial.position && weighed.position > 0.0,
+        "{weighed:?}"
+    );
+}
+
+#[test]
 fn bad_configuration_is_rejected_by_field_name() {
     let (map, w, h) = maze_map();
     let d = MclConfig::default();

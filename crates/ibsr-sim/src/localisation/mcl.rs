@@ -611,32 +611,34 @@ impl Mcl {
 
     /// The weighted mean pose (circular mean of the headings).
     pub fn estimate(&self) -> Pose {
-        let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
-        for (p, w) in self.particles.iter().zip(&self.weights) {
-            let (sp, cp) = libm::sincos(p.theta);
-            x += w * p.x;
-            y += w * p.y;
-            s += w * sp;
-            c += w * cp;
-        }
+        let [x, y, s, c] = self.weighted_means();
         Pose::new(x, y, s.atan2(c))
     }
 
     /// How spread out the particles are about [`Mcl::estimate`].
     pub fn spread(&self) -> Spread {
-        let mean = self.estimate();
-        let (mut d2, mut s, mut c) = (0.0, 0.0, 0.0);
-        for (p, w) in self.particles.iter().zip(&self.weights) {
-            let (sp, cp) = libm::sincos(p.theta);
-            d2 += w * ((p.x - mean.x).powi(2) + (p.y - mean.y).powi(2));
-            s += w * sp;
-            c += w * cp;
-        }
+        let [x, y, s, c] = self.weighted_means();
+        let d2: f64 = (self.particles.iter().zip(&self.weights))
+            .map(|(p, w)| w * ((p.x - x).powi(2) + (p.y - y).powi(2)))
+            .sum();
         let r = s.hypot(c).min(1.0);
         Spread {
             position: d2.sqrt(),
             heading: (-2.0 * r.ln()).sqrt(),
         }
+    }
+
+    /// The weighted means of the particles' x, y, and the sine and cosine of their headings.
+    fn weighted_means(&self) -> [f64; 4] {
+        let mut means = [0.0; 4];
+        for (p, w) in self.particles.iter().zip(&self.weights) {
+            let (sp, cp) = libm::sincos(p.theta);
+            means[0] += w * p.x;
+            means[1] += w * p.y;
+            means[2] += w * sp;
+            means[3] += w * cp;
+        }
+        means
     }
 }
 
