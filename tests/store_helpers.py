@@ -65,7 +65,7 @@ def stored_units(out: Path) -> tuple[int, int]:
             return int(row[0]), int(row[1])
         finally:
             db.close()
-    except sqlite3.OperationalError:  # not created yet
+    except sqlite3.Error:  # not created yet (or, before it existed whole, being created)
         return 0, 0
 
 

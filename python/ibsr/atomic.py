@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "fsync_directory"]
 
 
 @contextmanager
@@ -65,7 +65,7 @@ def atomic_write(path: str | os.PathLike[str], *, binary: bool = False) -> Itera
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    _fsync_directory(target.parent)
+    fsync_directory(target.parent)
 
 
 def _keep_mode(target: Path, tmp: Path) -> None:
@@ -78,7 +78,7 @@ def _keep_mode(target: Path, tmp: Path) -> None:
     os.chmod(tmp, mode)
 
 
-def _fsync_directory(directory: Path) -> None:
+def fsync_directory(directory: Path) -> None:
     """Makes a rename inside ``directory`` durable: until the directory itself is synced, a
     crash can bring back the old entry (or none) although the new file's data is on disk.
     Windows cannot open a directory as a file and needs no such step."""

@@ -64,10 +64,17 @@ def part_study_args(parent: Any, where: Path, **fields: Any) -> ReproduceArgs:
     robustness``): the run-time options of ``parent`` (its threads, bootstrap, backend, Ray
     address and chunking), the store directory ``where`` (resumed when its store exists), no
     trajectories and no figures of its own (the study draws them), and ``fields`` (the
-    experiment name, seed, runs, task, protocol, scenes and learners of the store)."""
+    experiment name, seed, runs, task, protocol, scenes and learners of the store).
+
+    A store directory without a store is one whose point never started (a study stopped
+    after marking it ``INCOMPLETE``, or killed while creating its store, leaves nothing
+    else): it is started afresh, replacing what is there, where a stand-alone experiment
+    would refuse the non-empty directory."""
+    stored = (where / STORE_FILE).exists()
     return ReproduceArgs(
         out=str(where),
-        resume=str(where) if (where / STORE_FILE).exists() else None,
+        resume=str(where) if stored else None,
+        overwrite=not stored,
         threads=parent.threads,
         bootstrap=parent.bootstrap,
         no_trajectory=True,

@@ -1,0 +1,184 @@
+"""Creating a run store: all or nothing. Ctrl-C, an error or kill -9 while ``runs.sqlite`` is
+being created leaves no store (never one that ``--resume`` cannot read); two processes
+creating one at once never both own it; a study's point directory left without a store is
+started afresh when the study runs again."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import pytest
+from store_helpers import tiny_args
+
+from ibsr import experiment
+from ibsr.experiment import ConditionSpec, RunStore
+from ibsr.experiment.outdir import INCOMPLETE_FILE, mark_incomplete
+from ibsr.experiment.store import STORE_FILE
+from ibsr.experiment.study import open_store, part_study_args
+
+CONFIG = {"arguments": {"runs": 3}, "seed": 1}
+CONDITIONS = [ConditionSpec("maze4x4", "gridworld", lr) for lr in ("q-sr", "tosl-ibsr")]
+
+
+class _Failing(Mapping[str, object]):
+    """Condition parameters that raise ``error`` when they are read (while the store's
+    conditions are being inserted, after its tables and ``meta`` rows)."""
+
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+    def __getitem__(self, key: str) -> object:
+        raise self.error
+
+    def __iter__(self) -> Iterator[str]:
+        raise self.error
+
+    def __len__(self) -> int:
+        return 1
+
+
+def _create(out: Path, conditions=CONDITIONS) -> RunStore:
+    return RunStore.create(
+        out, experiment="reproduce", name="t", config=CONFIG, conditions=conditions
+    )
+
+
+def _left_files(out: Path) -> list[str]:
+    return sorted(p.name for p in out.iterdir())
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt(), TypeError("not JSON")])
+def test_a_creation_stopped_half_way_leaves_no_store_and_no_file(tmp_path, error):
+    bad = [CONDITIONS[0], ConditionSpec("maze4x4", "gridworld", "q-sr", _Failing(error))]
+    with pytest.raises(type(error)):
+        _create(tmp_path, bad)
+    assert _left_files(tmp_path) == []
+    # The directory can take a store at once.
+    with _create(tmp_path) as store:
+        assert [c.key for _, c in store.conditions()] == [c.key for c in CONDITIONS]
+
+
+def test_a_created_store_is_whole_and_in_wal_mode(tmp_path):
+    with _create(tmp_path) as store:
+        assert store.config == CONFIG and store.experiment == "reproduce"
+    assert _left_files(tmp_path)[0] == STORE_FILE
+    assert not [n for n in _left_files(tmp_path) if n.endswith((".tmp", "-journal"))]
+    db = sqlite3.connect(tmp_path / STORE_FILE)
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    meta = dict(db.execute("SELECT key, value FROM meta").fetchall())
+    assert set(meta) == {"schema", "experiment", "name", "config", "config_hash"}
+    assert db.execute("SELECT COUNT(*) FROM conditions").fetchone()[0] == 2
+    db.close()
+
+
+def test_two_threads_creating_one_store_never_both_own_it(tmp_path):
+    for round_ in range(20):
+        out = tmp_path / str(round_)
+        out.mkdir()
+        barrier = threading.Barrier(2)
+        outcomes: list[object] = []
+
+        def create(out=out, barrier=barrier, outcomes=outcomes):
+            barrier.wait()
+            try:
+                _create(out).close()
+                outcomes.append("created")
+            except ValueError as e:
+                outcomes.append(str(e))
+
+        threads = [threading.Thread(target=create) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert outcomes.count("created") == 1, outcomes
+        (refused,) = [o for o in outcomes if o != "created"]
+        assert "already holds a run store" in str(refused)
+        assert not [n for n in _left_files(out) if n.endswith((".tmp", "-journal"))]
+        with RunStore.open(out) as store:
+            assert store.config == CONFIG
+
+
+_CHILD = textwrap.dedent(
+    """
+    import sys, time
+    from collections.abc import Mapping
+    from pathlib import Path
+    from ibsr.experiment import ConditionSpec, RunStore
+
+    class Blocking(Mapping):
+        # Read while the conditions are inserted: say so, then wait to be killed.
+        def __getitem__(self, key):
+            Path(sys.argv[2]).write_text("inside")
+            time.sleep(600)
+        def __iter__(self):
+            return iter(["x"])
+        def __len__(self):
+            return 1
+
+    RunStore.create(Path(sys.argv[1]), experiment="reproduce", name="t", config={},
+                    conditions=[ConditionSpec("maze4x4", "gridworld", "q-sr", Blocking())])
+    """
+)
+
+
+def test_kill_9_while_the_store_is_created_leaves_no_store(tmp_path):
+    out, marker = tmp_path / "out", tmp_path / "marker"
+    out.mkdir()
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(out), str(marker)])
+    deadline = time.monotonic() + 600
+    while not marker.exists():
+        assert child.poll() is None, "the child stopped before creating the store"
+        assert time.monotonic() < deadline, "the child never reached the store's creation"
+        time.sleep(0.01)
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait(timeout=60)
+    # No store: a resume names the directory, and the half-made file is a hidden temporary.
+    assert not (out / STORE_FILE).exists()
+    with pytest.raises(FileNotFoundError, match="no run store"):
+        RunStore.open(out)
+    assert all(n.startswith(f".{STORE_FILE}.") for n in _left_files(out)), _left_files(out)
+    # A new store in the same directory is unaffected by the stray file.
+    with _create(out) as store:
+        assert store.config == CONFIG
+
+
+def test_a_study_point_without_a_store_is_started_afresh(tmp_path):
+    """A study stopped after marking a point's directory INCOMPLETE, or killed while its
+    store was being created, left that directory without a store: running the study again
+    creates the store there (a stand-alone experiment refuses a non-empty directory)."""
+    where = tmp_path / "stores" / "point"
+    mark_incomplete(where)
+    (where / f".{STORE_FILE}.0123456789abcdef.tmp").write_bytes(b"half a store")
+    parent = tiny_args(None)
+    args = part_study_args(
+        parent, where, exp_name="robustness", seed=1, runs=2, task="gridworld",
+        episodes=1, steps=50, scenes=("maze4x4",), learners=("q-sr",),
+    )  # fmt: skip
+    assert args.resume is None and args.overwrite
+    with open_store(args, experiment="robustness", config=CONFIG, conditions=CONDITIONS) as s:
+        assert s.config == CONFIG
+    assert (where / INCOMPLETE_FILE).is_file()
+    assert not list(where.glob("*.tmp")) and not list(where.glob(".*.tmp"))
+    # Once the store exists, the point is resumed, never replaced.
+    again = part_study_args(
+        parent, where, exp_name="robustness", seed=1, runs=2, task="gridworld",
+        episodes=1, steps=50, scenes=("maze4x4",), learners=("q-sr",),
+    )  # fmt: skip
+    assert again.resume == str(where) and not again.overwrite
+
+
+def test_a_stand_alone_experiment_still_refuses_a_directory_without_a_store(tmp_path):
+    mark_incomplete(tmp_path)
+    with pytest.raises(ValueError, match="holds no run store"):
+        experiment.reproduce(tiny_args(tmp_path), stream=io.StringIO())
