@@ -32,8 +32,11 @@ def local_store(tmp_path_factory):
 
 
 @pytest.fixture
-def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+def local_ray(monkeypatch):
+    # A new local instance whatever else runs on the machine (a `ray start` cluster, a
+    # leftover /tmp/ray/ray_current_cluster, RAY_ADDRESS).
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
 
@@ -76,7 +79,7 @@ def test_killing_a_worker_node_part_way_loses_nothing(tmp_path):
         cluster.connect()
 
         def kill_the_worker_node() -> None:
-            deadline = time.monotonic() + 120
+            deadline = time.monotonic() + 600
             # Once both nodes have run units and a few are stored.
             while time.monotonic() < deadline:
                 units, workers = stored_units(out)

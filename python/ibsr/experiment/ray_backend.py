@@ -55,9 +55,14 @@ class RayBackend:
         if ray.is_initialized():
             return False
         options: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
-        if self.address is None:
+        address = self.address
+        if address is None:
+            # "local": a new local instance even where RAY_ADDRESS is set or a `ray start`
+            # cluster runs on this machine (ray.init's own default would join that one, and
+            # then refuse num_cpus).
+            address = "local"
             options.update(num_cpus=self.threads, include_dashboard=False)
-        ray.init(address=self.address, **options)
+        ray.init(address=address, **options)
         return True
 
     def run(
