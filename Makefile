@@ -47,8 +47,13 @@ typecheck:
 
 # --workspace includes ibsr-py (a library without Rust tests) so that features unify exactly
 # as in the extension build above: the second build of rapier2d is then a no-op.
+#
+# The property tests (proptest) draw their cases from a fixed seed here, so that a CI run is
+# repeatable and a failure is the same on the next run; `make rust-test PROPTEST_RNG_SEED=N`
+# explores other cases (a plain `cargo test` draws a random seed each time).
+PROPTEST_RNG_SEED ?= 20261216
 rust-test:
-	cargo test --workspace $(CARGO_PROFILE)
+	PROPTEST_RNG_SEED=$(PROPTEST_RNG_SEED) cargo test --workspace $(CARGO_PROFILE)
 
 # pytest exits 5 when it collects nothing: make treats every non-zero exit as a failure, so
 # an empty run is never green.

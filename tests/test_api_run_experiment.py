@@ -155,13 +155,17 @@ def test_zero_runs_is_an_empty_list():
 
 def test_physical_tasks_run_and_report_cpu_time():
     for task in ("grid", "wheels"):
+        # Two runs on two threads at once: a process-wide CPU clock would read about twice
+        # the wall time and fail the bound below.
         runs = ibsr.run_experiment(
-            "maze4x4", task, "tosl-ibsr", n_runs=2, seed=0, episodes=2, steps=300
+            "maze4x4", task, "tosl-ibsr", n_runs=2, seed=0, episodes=2, steps=300, threads=2
         )
         for run in runs:
             assert run["cpu_env_s"] > 0.0 and run["cpu_learner_s"] > 0.0
             assert run["cpu_total_s"] >= run["cpu_env_s"] + run["cpu_learner_s"] - 1e-9
             assert run["wall_total_s"] >= run["wall_env_s"] + run["wall_learner_s"] - 1e-9
-            # One thread cannot use more CPU than the wall time that passed.
-            assert run["cpu_total_s"] <= run["wall_total_s"] + 1e-6
+            # One thread cannot use more CPU than the wall time that passed. The two clocks
+            # come from different sources and drift apart by tens of ppm (a CI run once read
+            # 36 ppm more CPU than wall time), hence 1 % and 1 ms of slack.
+            assert run["cpu_total_s"] <= run["wall_total_s"] * 1.01 + 1e-3
             assert np.isfinite(run["trajectory"]).all()

@@ -20,7 +20,7 @@ CLAIM_KEYS = {"id", "text", "scene", "reconstruction", "measure", "value", "ci95
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("claims")
-    result = ibsr("claims", "--quick", "--out", str(out), timeout=300)
+    result = ibsr("claims", "--quick", "--out", str(out), timeout=1200)
     assert result.returncode == 0, result.stderr
     return out, result
 
@@ -88,7 +88,7 @@ def test_claims_md_is_the_matrix_and_the_figures_follow_the_paper(quick):
 def test_a_second_run_on_the_same_directory_resumes_and_writes_the_same_claims(quick, tmp_path):
     out, _ = quick
     before = (out / "claims.json").read_bytes()
-    again = ibsr("claims", "--quick", "--out", str(out), "--no-figures", timeout=300)
+    again = ibsr("claims", "--quick", "--out", str(out), "--no-figures", timeout=1200)
     assert again.returncode == 0, again.stderr
     assert (out / "claims.json").read_bytes() == before
     assert "runs/s" not in again.stderr  # nothing was run

@@ -57,16 +57,50 @@ def test_busy_error_is_in_the_hierarchy_and_a_runtime_error():
     assert issubclass(ibsr.CancelledError, ibsr.IbsrError)
 
 
+def _refused_during(long_call, probe):
+    """Run ``long_call`` on another thread (again if the probe held the object the moment it
+    started) and ``probe`` on this one until the probe is refused or the long call is over;
+    the probe's ``BusyError``, or ``None``. Only ``BusyError`` is expected of either."""
+    ran = threading.Event()
+    errors = []
+
+    def run():
+        while True:
+            try:
+                long_call()
+                break
+            except ibsr.BusyError:
+                continue
+            except BaseException as e:
+                errors.append(e)
+                break
+        ran.set()
+
+    t = threading.Thread(target=run)
+    t.start()
+    refused = None
+    while not ran.is_set():
+        try:
+            probe()
+        except ibsr.BusyError as e:
+            refused = e
+            break
+    t.join()
+    assert errors == []
+    return refused
+
+
 def test_one_task_trained_by_two_agents_at_once_is_busy_for_one():
     task = ibsr.Task("maze4x4", "grid")
     agents = [ibsr.Agent("q-sr", task, seed=s) for s in (1, 2)]
-    outcomes = _overlapping(
-        [lambda a=a: a.train(task, episodes=1, steps=400, seed=3) for a in agents]
+    # A long training (about a second) on one thread; the other agent, on this thread, asks
+    # for the same task until it is refused.
+    refused = _refused_during(
+        lambda: agents[0].train(task, episodes=1, steps=200_000, seed=3),
+        lambda: agents[1].train(task, episodes=1, steps=1, seed=3),
     )
-    _only_ok_or_busy(outcomes)
-    # The barrier releases both calls within microseconds of each other, and a run takes
-    # far longer: they overlap, so one of each pair is refused.
-    assert any(isinstance(o, ibsr.BusyError) for o in outcomes)
+    assert refused is not None, "the long training was never seen in progress"
+    assert "Task is in use" in str(refused), refused
 
 
 def test_one_agent_used_from_two_threads_is_busy_for_one():
@@ -108,7 +142,7 @@ def test_a_busy_agent_is_left_unchanged():
 
     def train():
         barrier.wait()
-        agent.train(task, episodes=1, steps=2000, seed=1)
+        agent.train(task, episodes=1, steps=50_000, seed=1)
 
     t = threading.Thread(target=train)
     t.start()
@@ -303,12 +337,14 @@ def test_a_cancelled_run_experiment_keeps_the_runs_it_finished():
     run = dict(seed=4, episodes=2, steps=300, threads=1)
     with pytest.raises(ibsr.CancelledError) as info:
         ibsr.run_experiment(
-            "maze4x4", "grid", "q-sr", n_runs=8, first_run=5, progress=progress, cancel=token, **run
-        )
+            "maze4x4", "grid", "q-sr", n_runs=64, first_run=5, progress=progress, cancel=token,
+            **run,
+        )  # fmt: skip
     finished = info.value.finished_runs
     indices = [i for i, _ in finished]
-    # Runs go in order on one thread: a prefix of 5..13, at least the two counted, not all.
-    assert 2 <= len(indices) < 8 and indices == list(range(5, 5 + len(indices)))
+    # Runs go in order on one thread: a prefix of 5..69, at least the two counted, not all
+    # (64 runs, about 0.2 s in all, leave the cancellation ample time on a busy machine).
+    assert 2 <= len(indices) < 64 and indices == list(range(5, 5 + len(indices)))
     assert counted == list(range(1, len(indices) + 1))
     alone = ibsr.run_experiment("maze4x4", "grid", "q-sr", n_runs=len(indices), first_run=5, **run)
     for (_, kept), fresh in zip(finished, alone, strict=True):
@@ -331,10 +367,10 @@ def test_an_interrupted_run_experiment_keeps_the_runs_it_finished():
 
     with pytest.raises(KeyboardInterrupt) as info:
         ibsr.run_experiment(
-            "maze4x4", "grid", "q-sr", n_runs=8, seed=2, steps=300, threads=1, progress=progress
+            "maze4x4", "grid", "q-sr", n_runs=64, seed=2, steps=300, threads=1, progress=progress
         )
     indices = [i for i, _ in info.value.finished_runs]
-    assert 2 <= len(indices) < 8 and indices == list(range(len(indices)))
+    assert 2 <= len(indices) < 64 and indices == list(range(len(indices)))
     alone = ibsr.run_experiment("maze4x4", "grid", "q-sr", n_runs=2, seed=2, steps=300)
     for (_, kept), fresh in zip(info.value.finished_runs[:2], alone, strict=True):
         np.testing.assert_array_equal(kept["rewards"], fresh["rewards"])

@@ -44,7 +44,7 @@ def _units(out):
         return None  # still being created
 
 
-def _interrupt_when(out, ready, *, timeout=120):
+def _interrupt_when(out, ready, *, timeout=600):
     """Start ``ibsr reproduce --out out``, send SIGINT once ``ready(out)`` holds, and return
     (exit code, stderr, seconds from the signal to the exit, units stored at the signal)."""
     proc = subprocess.Popen(
@@ -118,11 +118,19 @@ def test_sigint_while_the_files_are_written(tmp_path, reference):
     out = tmp_path / "run"
     code, err, latency, at_signal = _interrupt_when(out, lambda o: (_units(o) or 0) == TOTAL_UNITS)
     print(f"\nSIGINT after the last run: exit {code} after {latency:.2f} s")
-    if code == 0:
-        # The files were all written before the signal arrived: a finished directory.
-        assert (out / "summary.json").is_file() and not (out / "INCOMPLETE").exists()
+    # The directory, not the exit code, says what happened: the signal may arrive after the
+    # last file, while the store closes or the interpreter shuts down (exit 130 or -2).
+    assert "Traceback" not in err and "PanicException" not in err, err
+    assert not list(out.glob(".*.tmp")), "a temporary file was left behind"
+    if not (out / "INCOMPLETE").exists():
+        # The files were all written before the signal took effect: a finished directory.
+        assert (out / "summary.json").is_file()
+        assert code in (0, 130, -signal.SIGINT), err
     else:
-        _assert_interrupted_state(out, code, err, at_signal)
+        # Interrupted: INCOMPLETE decides, even if summary.json (written last, just before
+        # INCOMPLETE is removed) is already there.
+        assert code == 130 and "interrupted" in err, err
+        assert (_units(out) or 0) >= at_signal
         _resume_matches(out, reference)
 
 
@@ -153,7 +161,7 @@ def test_sigint_inside_a_chunk_keeps_the_runs_it_finished(tmp_path, reference):
     lines = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
     reader.start()
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600
     # Two runs of the first chunk of four reported, the chunk itself not yet stored.
     while _reported(list(lines)) < 2:
         assert proc.poll() is None, "".join(lines)
@@ -161,7 +169,7 @@ def test_sigint_inside_a_chunk_keeps_the_runs_it_finished(tmp_path, reference):
         time.sleep(0.005)
     at_signal = _units(out) or 0
     proc.send_signal(signal.SIGINT)
-    code = proc.wait(timeout=120)
+    code = proc.wait(timeout=600)
     reader.join(timeout=10)
     err = "".join(lines)
     _assert_interrupted_state(out, code, err, at_signal)

@@ -3,8 +3,6 @@ unless ``--overwrite`` replaces it as a whole; a full disk or a file size limit 
 temporary file and a clear error naming the file; a failed write leaves the old file."""
 
 import errno
-import resource
-import signal
 import subprocess
 import sys
 
@@ -63,13 +61,18 @@ def test_an_out_path_that_is_a_file_is_refused(tmp_path):
     assert target.read_text() == "x"
 
 
-def _limit_file_size(limit):
-    def apply():
+def _under_file_size_limit(limit, *args):
+    """The command line of ``python -m ibsr *args`` under a file size limit. A small Python
+    sets the limit on itself and then execs the command (the limit and the ignored SIGXFSZ
+    carry over): unlike ``preexec_fn``, safe while this process has threads."""
+    setup = (
+        "import os, resource, signal, sys\n"
         # A write past the limit then fails with EFBIG instead of killing the process.
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    return apply
+        "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
+        f"resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit}))\n"
+        "os.execv(sys.executable, [sys.executable, '-m', 'ibsr', *sys.argv[1:]])\n"
+    )
+    return [sys.executable, "-c", setup, *args]
 
 
 def test_a_file_size_limit_gives_a_clear_error_and_no_temporary_file(finished, tmp_path):
@@ -81,10 +84,9 @@ def test_a_file_size_limit_gives_a_clear_error_and_no_temporary_file(finished, t
     assert (out / "curves.csv").stat().st_size > 40_000
     old_curves = (out / "curves.csv").read_bytes()
     r = subprocess.run(
-        [sys.executable, "-m", "ibsr", "report", str(out), "--no-figures"],
+        _under_file_size_limit(40_000, "report", str(out), "--no-figures"),
         capture_output=True,
         text=True,
-        preexec_fn=_limit_file_size(40_000),
         check=False,
         timeout=300,
     )

@@ -286,15 +286,17 @@ def test_an_interrupted_study_resumes_to_the_same_stores(study, tmp_path):
         text=True,
     )
     try:
-        deadline = time.monotonic() + 60
-        # Interrupt once the second point's store has a unit: the first is complete.
+        deadline = time.monotonic() + 600
+        # Interrupt once the second point's store exists (a store appears whole, tables and
+        # configuration at once): the first point is complete, and all 16 of the second's
+        # units are still to run, the margin for this poll on a busy machine.
         second = resumed / "stores" / TINY_POINTS[1] / "runs.sqlite"
-        while not (second.exists() and _count(second) >= 1):
+        while not second.exists():
             assert proc.poll() is None, "the study ended before it was interrupted"
-            assert time.monotonic() < deadline, "no unit was stored within a minute"
-            time.sleep(0.01)
+            assert time.monotonic() < deadline, "the second point never started"
+            time.sleep(0.005)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:
             proc.kill()

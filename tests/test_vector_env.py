@@ -372,14 +372,23 @@ def test_the_native_batch_refuses_a_second_thread_with_a_typed_error():
     actions = np.full(n, 8, dtype=np.int64)
     steps = {"worker": 0, "main": 0}
     refused, other = [], []
+    first_step = threading.Event()
 
     def worker():
-        for _ in range(20):
-            shared.step(actions, seeds)
+        # Each of the 20 steps is retried until it gets through: this thread may meet the
+        # main thread's step too, which is refused the same way.
+        while steps["worker"] < 20:
+            try:
+                shared.step(actions, seeds)
+            except ibsr.BusyError:
+                continue
             steps["worker"] += 1
+            first_step.set()
 
     thread = threading.Thread(target=worker)
     thread.start()
+    # Only once the worker has stepped, so that the loop below cannot end before it began.
+    assert first_step.wait(timeout=600)
     while thread.is_alive():
         try:
             shared.step(actions, seeds)
