@@ -14,7 +14,7 @@ import sys
 import textwrap
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -23,28 +23,18 @@ from store_helpers import tiny_args
 from ibsr import experiment
 from ibsr.experiment import ConditionSpec, RunStore
 from ibsr.experiment.outdir import INCOMPLETE_FILE, mark_incomplete
-from ibsr.experiment.store import STORE_FILE
+from ibsr.experiment.store_file import STORE_FILE, create_store_file
 from ibsr.experiment.study import open_store, part_study_args
 
 CONFIG = {"arguments": {"runs": 3}, "seed": 1}
 CONDITIONS = [ConditionSpec("maze4x4", "gridworld", lr) for lr in ("q-sr", "tosl-ibsr")]
 
 
-class _Failing(Mapping[str, object]):
-    """Condition parameters that raise ``error`` when they are read (while the store's
-    conditions are being inserted, after its tables and ``meta`` rows)."""
-
-    def __init__(self, error: BaseException) -> None:
-        self.error = error
-
-    def __getitem__(self, key: str) -> object:
-        raise self.error
-
-    def __iter__(self) -> Iterator[str]:
-        raise self.error
-
-    def __len__(self) -> int:
-        return 1
+def _rows_then(error: BaseException) -> Iterator[tuple[object, ...]]:
+    """Condition rows that raise ``error`` after the first: sqlite reads them one by one,
+    inside the transaction that has made the tables and the ``meta`` rows."""
+    yield ("k", "maze4x4", "maze4x4", "gridworld", "q-sr", "{}")
+    raise error
 
 
 def _create(out: Path, conditions=CONDITIONS) -> RunStore:
@@ -57,15 +47,22 @@ def _left_files(out: Path) -> list[str]:
     return sorted(p.name for p in out.iterdir())
 
 
-@pytest.mark.parametrize("error", [KeyboardInterrupt(), TypeError("not JSON")])
+@pytest.mark.parametrize("error", [KeyboardInterrupt(), sqlite3.OperationalError("disk")])
 def test_a_creation_stopped_half_way_leaves_no_store_and_no_file(tmp_path, error):
-    bad = [CONDITIONS[0], ConditionSpec("maze4x4", "gridworld", "q-sr", _Failing(error))]
+    meta = [("schema", "2")]
     with pytest.raises(type(error)):
-        _create(tmp_path, bad)
+        create_store_file(tmp_path, meta, _rows_then(error))
     assert _left_files(tmp_path) == []
     # The directory can take a store at once.
     with _create(tmp_path) as store:
         assert [c.key for _, c in store.conditions()] == [c.key for c in CONDITIONS]
+
+
+def test_bad_conditions_are_refused_before_any_file_is_made(tmp_path):
+    unhashable = ConditionSpec("maze4x4", "gridworld", "q-sr", {"x": object()})
+    with pytest.raises(TypeError):
+        _create(tmp_path, [unhashable])
+    assert _left_files(tmp_path) == []
 
 
 def test_a_created_store_is_whole_and_in_wal_mode(tmp_path):
@@ -112,22 +109,16 @@ def test_two_threads_creating_one_store_never_both_own_it(tmp_path):
 _CHILD = textwrap.dedent(
     """
     import sys, time
-    from collections.abc import Mapping
     from pathlib import Path
-    from ibsr.experiment import ConditionSpec, RunStore
+    from ibsr.experiment.store_file import create_store_file
 
-    class Blocking(Mapping):
-        # Read while the conditions are inserted: say so, then wait to be killed.
-        def __getitem__(self, key):
-            Path(sys.argv[2]).write_text("inside")
-            time.sleep(600)
-        def __iter__(self):
-            return iter(["x"])
-        def __len__(self):
-            return 1
+    def rows():
+        # Read by sqlite inside the creating transaction: say so, then wait to be killed.
+        yield ("k", "maze4x4", "maze4x4", "gridworld", "q-sr", "{}")
+        Path(sys.argv[2]).write_text("inside")
+        time.sleep(600)
 
-    RunStore.create(Path(sys.argv[1]), experiment="reproduce", name="t", config={},
-                    conditions=[ConditionSpec("maze4x4", "gridworld", "q-sr", Blocking())])
+    create_store_file(Path(sys.argv[1]), [("schema", "2")], rows())
     """
 )
 
@@ -143,8 +134,10 @@ def test_kill_9_while_the_store_is_created_leaves_no_store(tmp_path):
         time.sleep(0.01)
     os.kill(child.pid, signal.SIGKILL)
     child.wait(timeout=60)
-    # No store: a resume names the directory, and the half-made file is a hidden temporary.
+    # No store: a resume names the directory, and the half-made file is a hidden temporary
+    # (with its rollback journal).
     assert not (out / STORE_FILE).exists()
+    assert any(n.endswith(".tmp") for n in _left_files(out)), _left_files(out)
     with pytest.raises(FileNotFoundError, match="no run store"):
         RunStore.open(out)
     assert all(n.startswith(f".{STORE_FILE}.") for n in _left_files(out)), _left_files(out)

@@ -14,8 +14,7 @@ Tables (docs/design.md §7.1):
     ``key``/``value`` text: ``schema``, ``experiment`` (``reproduce``, ``sweep``...),
     ``name`` (the run name), ``config`` (canonical JSON of the resolved configuration) and
     ``config_hash`` (its SHA-256), written once when the store is created (with the
-    tables and ``conditions``, in a temporary file linked into place whole:
-    :meth:`RunStore.create`).
+    tables and ``conditions``, all or nothing: :mod:`ibsr.experiment.store_file`).
 ``conditions``
     One row per condition in plan order: ``id``, ``key`` (canonical JSON of scene, task,
     learner and parameters), ``scene`` (as given), ``scene_label``, ``task``, ``learner``,
@@ -49,7 +48,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import secrets
 import socket
 import sqlite3
 import time
@@ -61,9 +59,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ibsr.atomic import fsync_directory
 from ibsr.experiment.records import RunArrays, stack_runs
 from ibsr.experiment.scenes import scene_label
+from ibsr.experiment.store_file import SCHEMA, STORE_FILE, create_store_file, transaction
 from ibsr.experiment.units import ConditionSpec, canonical_json
 
 __all__ = [
@@ -77,10 +75,6 @@ __all__ = [
     "encode_run",
 ]
 
-#: The store's file name inside an experiment's output directory.
-STORE_FILE = "runs.sqlite"
-# 2: the wall-time columns beside the CPU-time ones.
-_SCHEMA = 2
 # The per-episode fields of a run record kept as JSON (traps and the localisation error only
 # when recorded).
 _EPISODE_FIELDS = (
@@ -90,27 +84,6 @@ _EPISODE_FIELDS = (
     "path_length",
     "traps",
     "localisation_error",
-)
-
-#: The statements that create a store's tables.
-_TABLES = (
-    "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
-    """CREATE TABLE conditions (
-    id INTEGER PRIMARY KEY, key TEXT NOT NULL UNIQUE, scene TEXT NOT NULL,
-    scene_label TEXT NOT NULL, task TEXT NOT NULL, learner TEXT NOT NULL, params TEXT NOT NULL
-)""",
-    """CREATE TABLE sessions (
-    id INTEGER PRIMARY KEY, started REAL NOT NULL, finished REAL, command TEXT NOT NULL,
-    backend TEXT NOT NULL, environment TEXT NOT NULL, units INTEGER NOT NULL DEFAULT 0
-)""",
-    """CREATE TABLE units (
-    condition INTEGER NOT NULL REFERENCES conditions(id), run INTEGER NOT NULL,
-    seed TEXT NOT NULL, steps INTEGER NOT NULL, cpu_learner_s REAL NOT NULL,
-    cpu_env_s REAL NOT NULL, cpu_total_s REAL NOT NULL, wall_learner_s REAL NOT NULL,
-    wall_env_s REAL NOT NULL, wall_total_s REAL NOT NULL, episodes TEXT NOT NULL,
-    rewards BLOB NOT NULL, trajectory BLOB, wall_s REAL NOT NULL, worker TEXT NOT NULL,
-    session INTEGER REFERENCES sessions(id), PRIMARY KEY (condition, run)
-)""",
 )
 
 #: The columns of ``units`` that measure an execution rather than hold results: CPU and
@@ -251,7 +224,7 @@ class RunStore:
         self._db = db
         self._session: int | None = None
         meta = dict(db.execute("SELECT key, value FROM meta").fetchall())
-        if meta.get("schema") != str(_SCHEMA):
+        if meta.get("schema") != str(SCHEMA):
             raise ValueError(f"{path} is not a run store of this version of ibsr")
         #: The experiment's command (``reproduce``, ``sweep``...).
         self.experiment: str = meta["experiment"]
@@ -284,73 +257,28 @@ class RunStore:
         conditions: Sequence[ConditionSpec],
     ) -> RunStore:
         """A new store in directory ``out`` for these conditions (in plan order); an
-        existing store there is an error (``--resume`` continues one).
-
-        The store is built whole in a temporary file next to it and only then linked into
-        place as ``runs.sqlite``, so that Ctrl-C or a kill at any moment leaves either no
-        store or a complete one (with its configuration and conditions), never a store that
-        ``--resume`` cannot read; a stray temporary file (after a kill) is named
-        ``.runs.sqlite.<hex>.tmp``. Linking, unlike renaming, fails if another process has
-        just created the store: two processes never both think they own it.
-        """
-        path = Path(out) / STORE_FILE
-        if path.exists():
-            raise _store_exists(out)
-        tmp = path.with_name(f".{STORE_FILE}.{secrets.token_hex(8)}.tmp")
-        try:
-            # The default rollback journal, not WAL, while it is private: its commit leaves
-            # one self-contained file to link into place.
-            db = sqlite3.connect(tmp, isolation_level=None)
-            try:
-                db.execute("PRAGMA synchronous=FULL")
-                with _transaction(db):
-                    cls._fill(db, experiment, name, config, conditions)
-            finally:
-                db.close()
-            _link_into_place(tmp, path, out)
-        finally:
-            tmp.unlink(missing_ok=True)
-            tmp.with_name(f"{tmp.name}-journal").unlink(missing_ok=True)
-        fsync_directory(path.parent)
+        existing store there is an error (``--resume`` continues one). The store appears
+        whole or not at all (:func:`ibsr.experiment.store_file.create_store_file`)."""
+        meta = [
+            ("schema", str(SCHEMA)),
+            ("experiment", experiment),
+            ("name", name),
+            ("config", canonical_json(config)),
+            ("config_hash", config_hash(config)),
+        ]
+        rows = [
+            (
+                c.key,
+                c.scene,
+                scene_label(c.scene),
+                c.task,
+                c.learner,
+                canonical_json(dict(c.params)),
+            )
+            for c in conditions
+        ]
+        path = create_store_file(Path(out), meta, rows)
         return cls(path, cls._connect(path))
-
-    @staticmethod
-    def _fill(
-        db: sqlite3.Connection,
-        experiment: str,
-        name: str,
-        config: Mapping[str, Any],
-        conditions: Sequence[ConditionSpec],
-    ) -> None:
-        """The tables, the ``meta`` rows and the conditions of a new store (in the caller's
-        transaction)."""
-        for statement in _TABLES:
-            db.execute(statement)
-        db.executemany(
-            "INSERT INTO meta VALUES (?, ?)",
-            [
-                ("schema", str(_SCHEMA)),
-                ("experiment", experiment),
-                ("name", name),
-                ("config", canonical_json(config)),
-                ("config_hash", config_hash(config)),
-            ],
-        )
-        db.executemany(
-            "INSERT INTO conditions (key, scene, scene_label, task, learner, params) "
-            "VALUES (?, ?, ?, ?, ?, ?)",
-            [
-                (
-                    c.key,
-                    c.scene,
-                    scene_label(c.scene),
-                    c.task,
-                    c.learner,
-                    canonical_json(dict(c.params)),
-                )
-                for c in conditions
-            ],
-        )
 
     @classmethod
     def open(cls, out: Path) -> RunStore:
@@ -389,7 +317,7 @@ class RunStore:
 
     def begin_session(self, *, command: str, backend: str, environment: Mapping[str, Any]) -> None:
         """Record the start of a command that will add units (they are tagged with it)."""
-        with _transaction(self._db):
+        with transaction(self._db):
             cur = self._db.execute(
                 "INSERT INTO sessions (started, command, backend, environment) VALUES (?,?,?,?)",
                 (time.time(), command, backend, json.dumps(dict(environment))),
@@ -400,7 +328,7 @@ class RunStore:
         """Record the end of the current session."""
         if self._session is None:
             return
-        with _transaction(self._db):
+        with transaction(self._db):
             self._db.execute(
                 "UPDATE sessions SET finished = ? WHERE id = ?", (time.time(), self._session)
             )
@@ -410,7 +338,7 @@ class RunStore:
         """Add the rows of finished units of a condition, all in one transaction."""
         values = [(condition_id, *(row[c] for c in _UNIT_COLUMNS), self._session) for row in rows]
         placeholders = ", ".join("?" * (len(_UNIT_COLUMNS) + 2))
-        with _transaction(self._db):
+        with transaction(self._db):
             self._db.executemany(
                 f"INSERT INTO units (condition, {', '.join(_UNIT_COLUMNS)}, session) "
                 f"VALUES ({placeholders})",
@@ -471,37 +399,3 @@ class RunStore:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _store_exists(out: Path) -> ValueError:
-    return ValueError(
-        f"{out} already holds a run store ({STORE_FILE}): continue it with "
-        f"--resume {out}, or choose another output directory"
-    )
-
-
-def _link_into_place(tmp: Path, path: Path, out: Path) -> None:
-    """Give the complete store ``tmp`` its name ``path``, unless a store is there already
-    (another process's): a hard link, which never replaces a file. Where the file system has
-    no hard links, a rename after a last check."""
-    try:
-        os.link(tmp, path)
-    except FileExistsError:
-        raise _store_exists(out) from None
-    except OSError:
-        if path.exists():
-            raise _store_exists(out) from None
-        os.replace(tmp, path)
-
-
-class _transaction:
-    """``BEGIN IMMEDIATE`` ... ``COMMIT``, or ``ROLLBACK`` on an exception."""
-
-    def __init__(self, db: sqlite3.Connection) -> None:
-        self._db = db
-
-    def __enter__(self) -> None:
-        self._db.execute("BEGIN IMMEDIATE")
-
-    def __exit__(self, exc_type: object, *rest: object) -> None:
-        self._db.execute("ROLLBACK" if exc_type is not None else "COMMIT")
