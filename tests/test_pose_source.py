@@ -40,6 +40,8 @@ def test_task_reports_its_estimate_and_the_error_of_every_step():
         ({"mcl": {"particles": 0}}, r"mcl\.particles"),
         ({"mcl": {"particles": 10**9}}, r"mcl\.particles"),
         ({"mcl": {"sigma_hit": -0.1}}, r"mcl\.sigma_hit"),
+        ({"mcl": {"free_space": 1.0}}, r"mcl\.free_space"),
+        ({"mcl": {"free_space": float("nan")}}, r"mcl\.free_space"),
         ({"mcl": {"particle": 5}}, "particle"),
     ],
 )

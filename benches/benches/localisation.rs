@@ -3,6 +3,8 @@
 //! increment, the likelihood-field weighting of 16 real sonar readings, and a low-variance
 //! resampling (forced every step here: `resample_threshold = 1`). The robot drives a loop
 //! of precomputed steps (readings from the exact sonar cones at the true poses).
+//! `mcl_update_free_space`: the same with the readings at the range weighed too
+//! (`free_space = 0.5`; about half the maze corridor's 16 cones are silent).
 
 use std::hint::black_box;
 
@@ -12,6 +14,25 @@ use ibsr_sim::sonar::{SonarTarget, ring_readings};
 use ibsr_sim::{Mcl, MclConfig, Pose, Scene};
 
 fn mcl_update(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sim");
+    let config = MclConfig {
+        resample_threshold: 1.0,
+        ..MclConfig::default()
+    };
+    bench_filter(&mut g, "mcl_update", config);
+    let free_space = MclConfig {
+        free_space: 0.5,
+        ..config
+    };
+    bench_filter(&mut g, "mcl_update_free_space", free_space);
+    g.finish();
+}
+
+fn bench_filter(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    config: MclConfig,
+) {
     let maze = Scene::builtin("maze4x4").unwrap();
     let map = maze.colliders();
     let targets: Vec<SonarTarget> = map.iter().map(SonarTarget::new).collect();
@@ -23,10 +44,6 @@ fn mcl_update(c: &mut Criterion) {
         ring_readings(pose, &targets, &mut readings);
         steps.push((pose, readings));
     }
-    let config = MclConfig {
-        resample_threshold: 1.0,
-        ..MclConfig::default()
-    };
     let mut rng = Rng::new(1);
     let mut mcl = Mcl::new(
         &map,
@@ -38,8 +55,7 @@ fn mcl_update(c: &mut Criterion) {
     )
     .unwrap();
     let mut k = 0usize;
-    let mut g = c.benchmark_group("sim");
-    g.bench_function("mcl_update", |b| {
+    g.bench_function(name, |b| {
         b.iter(|| {
             let prev = steps[k % steps.len()].0;
             k += 1;
@@ -49,7 +65,6 @@ fn mcl_update(c: &mut Criterion) {
             black_box(mcl.particles()[0])
         })
     });
-    g.finish();
 }
 
 criterion_group!(benches, mcl_update);

@@ -240,7 +240,7 @@ fn odometry_and_localisation_floats_reject_what_the_simulator_cannot_use() {
         }
     }
     type MclEdit = fn(&mut MclConfig, f64);
-    let fields: [(&str, MclEdit); 12] = [
+    let fields: [(&str, MclEdit); 13] = [
         ("motion.alpha[0]", |c, v| {
             c.motion
                 .get_or_insert(ibsr_sim::localisation::DEFAULT_MOTION)
@@ -255,6 +255,7 @@ fn odometry_and_localisation_floats_reject_what_the_simulator_cannot_use() {
         ("alpha_fast", |c, v| c.alpha_fast = v),
         ("resample_threshold", |c, v| c.resample_threshold = v),
         ("free_clearance", |c, v| c.free_clearance = v),
+        ("free_space", |c, v| c.free_space = v),
         ("initial_std_xy", |c, v| c.initial_std_xy = v),
         ("initial_std_theta", |c, v| c.initial_std_theta = v),
     ];

@@ -483,6 +483,13 @@ fn bad_configuration_is_rejected_by_field_name() {
         ),
         (
             MclConfig {
+                free_space: 1.0, // a silent cone beside a wall would zero a particle
+                ..d
+            },
+            "free_space",
+        ),
+        (
+            MclConfig {
                 free_clearance: -0.1,
                 ..d
             },
@@ -677,6 +684,130 @@ fn weights_are_the_likelihood_field_of_the_arc_points_for_every_arc_size() {
                 "arc {arc}, particle {i}: weight {got}, expected {want}"
             );
         }
+    }
+}
+
+/// The silent cones' costs written out: for each reading at the range, the arcs of
+/// `arc` points at a quarter, half, three quarters and all of the range, turned and moved by
+/// the particle; a cone's cost is the largest −ln(1 − f·exp(−d²/2σ²)) over its points, `d`
+/// the distance-field value of the point's cell (`max_distance` outside the raster), summed
+/// over the cones.
+fn model_free_space_costs(mcl: &Mcl, particles: &[Pose], readings: &[f64; 16], f: f64) -> Vec<f64> {
+    use ibsr_sim::robot::{SONAR_APERTURE, SONAR_MOUNTS, SONAR_RANGE};
+    let (arc, sigma) = (3, MclConfig::default().sigma_hit);
+    let distances = mcl.likelihood_field().distances();
+    let scale = 1.0 / distances.resolution();
+    let cost = |d: f64| -(1.0 - f * (-0.5 * (d / sigma).powi(2)).exp()).ln();
+    let mut cones: Vec<Vec<[f64; 2]>> = Vec::new();
+    for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
+        if *r < SONAR_RANGE {
+            continue;
+        }
+        let mut cone = Vec::new();
+        for quarter in 1..=4 {
+            let range = SONAR_RANGE * quarter as f64 / 4.0;
+            for k in 0..arc {
+                let offset = SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5);
+                let (s, c) = libm::sincos(m.angle + offset);
+                cone.push([(m.x + range * c) * scale, (m.y + range * s) * scale]);
+            }
+        }
+        cones.push(cone);
+    }
+    particles
+        .iter()
+        .map(|p| {
+            let (s, c) = libm::sincos(p.theta);
+            let [u, v] = distances.to_cell_units([p.x, p.y]);
+            let mut total = 0.0;
+            for cone in &cones {
+                let mut worst = 0.0f64;
+                for e in cone {
+                    let (eu, ev) = (u + c * e[0] - s * e[1], v + s * e[0] + c * e[1]);
+                    let d = match distances.cell_index_of_units(eu, ev) {
+                        Some(i) => f64::from(distances.cells()[i]),
+                        None => distances.max_distance(),
+                    };
+                    worst = worst.max(cost(d));
+                }
+                total += worst;
+            }
+            total
+        })
+        .collect()
+}
+
+#[test]
+fn silent_cones_weigh_particles_by_the_free_space_model() {
+    use ibsr_sim::robot::{N_SONARS, SONAR_RANGE};
+    let (map, w, h) = maze_map();
+    let targets: Vec<SonarTarget> = map.iter().map(SonarTarget::new).collect();
+    let truth = Pose::new(0.75, 0.75, 0.3);
+    let mut readings = [0.0; N_SONARS];
+    ring_readings(truth, &targets, &mut readings);
+    let silent = readings.iter().filter(|r| **r >= SONAR_RANGE).count();
+    assert!((3..N_SONARS - 2).contains(&silent), "{silent} silent cones");
+    let f = 0.6;
+    let config = MclConfig {
+        particles: 300,
+        free_space: f,
+        resample_threshold: 0.0, // never: the weights stay observable
+        initial_std_xy: 0.3,
+        initial_std_theta: 1.0,
+        ..MclConfig::default()
+    };
+    let mut mcl = Mcl::new(&map, w, h, config, Some(truth), &mut Rng::new(3)).unwrap();
+    let particles = mcl.particles().to_vec();
+    // The echoes alone, as without free_space; the silent cones' factors on top.
+    let mut plain = Mcl::new(
+        &map,
+        w,
+        h,
+        MclConfig {
+            free_space: 0.0,
+            ..config
+        },
+        Some(truth),
+        &mut Rng::new(3),
+    )
+    .unwrap();
+    assert_eq!(plain.particles(), &particles[..]);
+    mcl.update(&readings, &mut Rng::new(0));
+    plain.update(&readings, &mut Rng::new(0));
+    let costs = model_free_space_costs(&mcl, &particles, &readings, f);
+    let least = costs.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut expected: Vec<f64> = (plain.weights().iter().zip(&costs))
+        .map(|(w, c)| w * (least - c).exp())
+        .collect();
+    let total: f64 = expected.iter().sum();
+    expected.iter_mut().for_each(|w| *w /= total);
+    // The filter's cost table is f32: a cost moves by ~1e-7 of itself (costs up to ~20).
+    for (i, (got, want)) in mcl.weights().iter().zip(&expected).enumerate() {
+        assert!(
+            (got - want).abs() <= 1e-5 * want + 1e-300,
+            "particle {i}: weight {got}, expected {want}"
+        );
+    }
+    // The silent cones matter here: some particle's weight moved by more than half.
+    let moved = (mcl.weights().iter().zip(plain.weights()))
+        .map(|(a, b)| (a / b - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.5, "{moved}");
+    // The likelihood averages follow the echoes only: those of the plain filter.
+    assert_eq!(mcl.likelihood_averages(), plain.likelihood_averages());
+
+    // Readings all at the range: no echo, so the averages stay unset, but the weights move
+    // by the silent cones alone (without free_space, such readings change nothing).
+    let all_silent = [SONAR_RANGE; N_SONARS];
+    let mut fresh = Mcl::new(&map, w, h, config, Some(truth), &mut Rng::new(3)).unwrap();
+    fresh.update(&all_silent, &mut Rng::new(0));
+    assert_eq!(fresh.likelihood_averages(), (0.0, 0.0));
+    let costs = model_free_space_costs(&fresh, &particles, &all_silent, f);
+    let least = costs.iter().copied().fold(f64::INFINITY, f64::min);
+    let weights: Vec<f64> = costs.iter().map(|c| (least - c).exp()).collect();
+    let total: f64 = weights.iter().sum();
+    for (got, want) in fresh.weights().iter().zip(&weights) {
+        assert!((got - want / total).abs() <= 1e-5 * want / total + 1e-300);
     }
 }
 

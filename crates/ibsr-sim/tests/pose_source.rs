@@ -23,6 +23,19 @@ fn with_alpha(source: &str, alpha: f64) -> String {
     )
 }
 
+/// The robustness study's base scene: 7 sticks in 6 x 6 m (scatter, density 0.1, seed 7).
+fn sparse_scatter() -> Scene {
+    ibsr_sim::generate::generate(&ibsr_sim::generate::GenerateOptions {
+        kind: ibsr_sim::generate::SceneKind::Scatter,
+        width: 6.0,
+        height: 6.0,
+        density: 0.1,
+        seed: 7,
+        ..Default::default()
+    })
+    .unwrap()
+}
+
 /// Random moves from `seed`: the transitions and the true and estimated poses after each.
 fn rollout(task: &mut impl Env, seed: u64, steps: usize) -> Vec<(ibsr_core::Transition, [f64; 2])> {
     task.reset(seed).unwrap();
@@ -245,15 +258,7 @@ fn the_filter_models_the_tasks_odometry_noise_unless_told_otherwise() {
     // Where it matters: a sparse scene (the robustness study's base, 7 sticks in 6 x 6 m),
     // where the 1 m sonar often sees nothing and a model wider than the robot's drift
     // spreads the particles for nothing. Mean error over seeds 0–7 of 200 random moves.
-    let scene = ibsr_sim::generate::generate(&ibsr_sim::generate::GenerateOptions {
-        kind: ibsr_sim::generate::SceneKind::Scatter,
-        width: 6.0,
-        height: 6.0,
-        density: 0.1,
-        seed: 7,
-        ..Default::default()
-    })
-    .unwrap();
+    let scene = sparse_scatter();
     let error = |json: &str| {
         let mut task =
             GridTask::new(scene.clone(), GridTaskConfig::from_json(json).unwrap()).unwrap();
@@ -269,4 +274,33 @@ fn the_filter_models_the_tasks_odometry_noise_unless_told_otherwise() {
     // Measured: matched 0.50 m, wide 2.25 m.
     eprintln!("mean error in the scatter scene: matched {matched:.3} m, wide {wider:.3} m");
     assert!(matched < 0.5 * wider, "matched {matched} vs wide {wider}");
+}
+
+#[test]
+fn silent_cones_make_the_filter_track_better_in_a_sparse_scene() {
+    // The robustness study's base scene (7 sticks in 6 x 6 m) at its MCL point's odometry
+    // noise: the 1 m sonar mostly reads its range, which the likelihood field ignores and
+    // `free_space` weighs. Mean error over seeds 0-7 of 200 random moves.
+    let scene = sparse_scatter();
+    let error = |free_space: f64| {
+        let json = format!(
+            r#"{{"pose_source": "mcl", "odometry": {{"alpha": [0.005, 0.005, 0.005, 0.005]}}, "mcl": {{"free_space": {free_space}}}}}"#
+        );
+        let mut task =
+            GridTask::new(scene.clone(), GridTaskConfig::from_json(&json).unwrap()).unwrap();
+        let mut total = 0.0;
+        for seed in 0..8 {
+            rollout(&mut task, seed, 200);
+            let e = task.localisation_errors();
+            total += e.iter().sum::<f64>() / e.len() as f64 / 8.0;
+        }
+        total
+    };
+    let (without, with) = (error(0.0), error(0.5));
+    // Measured: 1.52 m without, 0.74 m with.
+    eprintln!("mean error in the scatter scene: free_space 0 {without:.3} m, 0.5 {with:.3} m");
+    assert!(
+        with < 0.7 * without,
+        "free_space 0.5: {with} vs 0: {without}"
+    );
 }

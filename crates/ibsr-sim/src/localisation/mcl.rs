@@ -18,6 +18,15 @@ pub const MAX_PARTICLES: usize = 1 << 22;
 /// The most arc points per beam ([`MclConfig::arc_points`]).
 pub const MAX_ARC_POINTS: usize = 9;
 
+/// The ranges at which a reading at the sonar's range is checked against the map
+/// ([`MclConfig::free_space`]): the arcs at a quarter, half, three quarters and all of the
+/// range, 0.25 m apart (2.5 σ_hit with the default).
+pub const FREE_SPACE_RANGES: usize = 4;
+
+/// The largest [`MclConfig::free_space`]: a silent cone beside a wall keeps 1 % of a
+/// particle's weight, so that one reading never zeroes every particle.
+pub const MAX_FREE_SPACE: f64 = 0.99;
+
 /// The parameters of [`Mcl`] (serde: unknown keys are rejected, missing keys take the
 /// defaults below).
 ///
@@ -64,6 +73,16 @@ pub struct MclConfig {
     /// Distance cap of the distance field (m, default 0.5: 5 σ_hit, beyond which only
     /// `z_rand` is left of the likelihood).
     pub max_distance: f64,
+    /// The weight of a reading at the sonar's range, `f` (default 0: such a reading carries
+    /// no information, the likelihood field's rule; in [0, 0.99]). A reading at the range
+    /// says that the cone held no echoing obstacle: with `f` > 0 it weighs each particle by
+    /// `1 − f·q`, `q` = `exp(−d²/2σ_hit²)` at the cone's sample point nearest an obstacle
+    /// (its arc points at [`FREE_SPACE_RANGES`] ranges up to the sonar's), so that a particle
+    /// whose map puts a wall in a silent cone loses weight. `f` is the chance that an
+    /// obstacle in the cone echoes (1 − the rate of specular misses and dropouts). Off by
+    /// default: it costs a second weighing, and it changes the filter measured in
+    /// docs/design.md §6.2.
+    pub free_space: f64,
     /// Rate of the slow average of the measurement likelihood (default 0.001; in (0, 1)).
     pub alpha_slow: f64,
     /// Rate of the fast average (default 0.2; in (alpha_slow, 1]; with the 0.1 often
@@ -103,6 +122,7 @@ impl Default for MclConfig {
             z_rand: 0.2,
             sigma_hit: 0.1,
             arc_points: 3,
+            free_space: 0.0,
             resolution: 0.025,
             max_distance: 0.5,
             alpha_slow: 0.001,
@@ -163,6 +183,13 @@ impl MclConfig {
                 "arc_points",
                 self.arc_points,
                 format!("must be in 1..={MAX_ARC_POINTS}"),
+            ));
+        }
+        if !(self.free_space.is_finite() && (0.0..=MAX_FREE_SPACE).contains(&self.free_space)) {
+            return Err(SimError::invalid(
+                "free_space",
+                self.free_space,
+                format!("must be a number in [0, {MAX_FREE_SPACE}]"),
             ));
         }
         check_positive("resolution", self.resolution)?;
@@ -228,6 +255,9 @@ pub struct Spread {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MclMap {
     field: LikelihoodField,
+    /// `−ln(1 − f·exp(−d²/2σ_hit²))` per cell of the field's raster, then beyond it (the
+    /// field's layout), for `f` = [`MclConfig::free_space`]; empty when it is 0.
+    free_space: Vec<f32>,
     area: [f64; 2],
     /// Indices of the distance field's cells whose centres are free (see `free_clearance`).
     free_cells: Vec<u32>,
@@ -237,7 +267,7 @@ pub struct MclMap {
 
 /// The parameters of an [`MclConfig`] that an [`MclMap`] depends on, compared bit for bit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct MapParameters([u64; 6]);
+struct MapParameters([u64; 7]);
 
 impl MapParameters {
     fn of(config: &MclConfig) -> Self {
@@ -249,6 +279,7 @@ impl MapParameters {
                 config.z_rand,
                 config.sigma_hit,
                 config.free_clearance,
+                config.free_space,
             ]
             .map(f64::to_bits),
         )
@@ -258,7 +289,7 @@ impl MapParameters {
 impl MclMap {
     /// The map of `obstacles` (as from `Scene::colliders()`, boundary walls included) over a
     /// `width × height` area for filters configured by `config` (its `resolution`,
-    /// `max_distance`, `z_hit`, `z_rand`, `sigma_hit` and `free_clearance`).
+    /// `max_distance`, `z_hit`, `z_rand`, `sigma_hit`, `free_clearance` and `free_space`).
     ///
     /// Errors: an invalid configuration or area (naming the field), or a map without free
     /// space at `free_clearance`.
@@ -284,6 +315,15 @@ impl MclMap {
                 "leaves no free space in the map to sample particles from",
             ));
         }
+        let free_space = if config.free_space > 0.0 {
+            let (f, sigma) = (config.free_space, config.sigma_hit);
+            let cost = |d: f64| -(1.0 - f * (-0.5 * (d / sigma).powi(2)).exp()).ln() as f32;
+            (distances.cells().iter().map(|&d| cost(f64::from(d))))
+                .chain([cost(distances.max_distance())])
+                .collect()
+        } else {
+            Vec::new()
+        };
         let field = LikelihoodField::new(
             distances,
             config.z_hit,
@@ -293,6 +333,7 @@ impl MclMap {
         );
         Ok(MclMap {
             field,
+            free_space,
             area: [width, height],
             free_cells,
             parameters: MapParameters::of(config),
@@ -316,8 +357,9 @@ impl MclMap {
 /// Each step: [`Mcl::predict`] moves every particle by a noisy sample of the odometry
 /// increment; [`Mcl::update`] weights the particles by the likelihood field of the readings
 /// (each reading r below the range gives points on the arc of radius r across its cone,
-/// the likeliest of which counts; readings at the range are skipped; log-likelihoods are
-/// summed over the beams), then resamples by low-variance resampling when
+/// the likeliest of which counts; readings at the range are skipped, or weighed as silent
+/// cones with [`MclConfig::free_space`]; log-likelihoods are summed over the beams), then
+/// resamples by low-variance resampling when
 /// the effective sample size is low, replacing a fraction `max(0, 1 − w_fast/w_slow)` of the
 /// particles by random poses in the free space (augmented MCL).
 ///
@@ -349,6 +391,8 @@ pub struct Mcl {
     weights: Vec<f64>,
     /// Scratch: per-particle log-likelihoods, then resampled particles.
     log_likelihood: Vec<f64>,
+    /// Scratch: per-particle costs of the readings at the range ([`MclConfig::free_space`]).
+    free_space_cost: Vec<f64>,
     resampled: Vec<Pose>,
     /// Scratch of the weighting.
     weighting: WeightingScratch,
@@ -392,7 +436,7 @@ impl Mcl {
                 "mcl map",
                 "a map of other parameters",
                 "must be built with this configuration's resolution, max_distance, z_hit, \
-                 z_rand, sigma_hit and free_clearance",
+                 z_rand, sigma_hit, free_clearance and free_space",
             ));
         }
         let n = config.particles;
@@ -402,6 +446,7 @@ impl Mcl {
             particles: Vec::with_capacity(n),
             weights: vec![1.0 / n as f64; n],
             log_likelihood: vec![0.0; n],
+            free_space_cost: Vec::new(),
             resampled: Vec::with_capacity(n),
             weighting: WeightingScratch::default(),
             w_slow: 0.0,
@@ -484,61 +529,106 @@ impl Mcl {
     }
 
     /// The measurement update with the 16 sonar readings (m; readings at or above the sonar
-    /// range carry no endpoint and are skipped): reweights, then resamples when the effective
-    /// sample size is at most `resample_threshold · particles`. Without any reading below the
-    /// range, nothing changes.
+    /// range carry no endpoint: they are skipped, or weighed as silent cones when
+    /// [`MclConfig::free_space`] > 0; NaN readings are skipped): reweights, then resamples
+    /// when the effective sample size is at most `resample_threshold · particles`. Without
+    /// any reading that counts, nothing changes; without an echo, the likelihood averages
+    /// stay as they were.
     pub fn update(&mut self, readings: &[f64; N_SONARS], rng: &mut Rng) {
         // Arc points of the beams in the robot frame, beam by beam, scaled to cell units; NaN
         // readings are treated as missing.
         let arc = self.config.arc_points;
         let field = &self.map.field;
         let scale = 1.0 / field.distances().resolution();
+        let arc_point = |m: &crate::robot::SonarMount, r: f64, k: usize| {
+            let offset = if arc == 1 {
+                0.0
+            } else {
+                SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
+            };
+            let (s, c) = libm::sincos(m.angle + offset);
+            [(m.x + r * c) * scale, (m.y + r * s) * scale]
+        };
         let mut points = [[0.0; 2]; N_SONARS * MAX_ARC_POINTS];
         let mut n_beams = 0;
-        for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
-            if *r >= 0.0 && *r < SONAR_RANGE {
+        // The cones of the readings at the range, when they count (free_space > 0): each
+        // one beam of FREE_SPACE_RANGES arcs.
+        let free_arc = arc * FREE_SPACE_RANGES;
+        let mut silent = [[0.0; 2]; N_SONARS * MAX_ARC_POINTS * FREE_SPACE_RANGES];
+        let mut n_silent = 0;
+        let free_space = !self.map.free_space.is_empty();
+        for (&r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
+            if (0.0..SONAR_RANGE).contains(&r) {
                 for k in 0..arc {
-                    let offset = if arc == 1 {
-                        0.0
-                    } else {
-                        SONAR_APERTURE * (k as f64 / (arc - 1) as f64 - 0.5)
-                    };
-                    let (s, c) = libm::sincos(m.angle + offset);
-                    points[n_beams * arc + k] = [(m.x + r * c) * scale, (m.y + r * s) * scale];
+                    points[n_beams * arc + k] = arc_point(m, r, k);
                 }
                 n_beams += 1;
+            } else if free_space && r >= SONAR_RANGE {
+                for j in 0..FREE_SPACE_RANGES {
+                    let range = SONAR_RANGE * (j + 1) as f64 / FREE_SPACE_RANGES as f64;
+                    for k in 0..arc {
+                        silent[n_silent * free_arc + j * arc + k] = arc_point(m, range, k);
+                    }
+                }
+                n_silent += 1;
             }
         }
-        if n_beams == 0 {
+        if n_beams == 0 && n_silent == 0 {
             return;
         }
-        let points = &points[..n_beams * arc];
-        let (particles, ll, scratch) = (
-            &self.particles,
-            &mut self.log_likelihood,
-            &mut self.weighting,
-        );
-        let best = weigh(field, particles, points, arc, scratch, ll);
+        let (particles, scratch) = (&self.particles, &mut self.weighting);
+        let ll = &mut self.log_likelihood;
+        let best = if n_beams > 0 {
+            let points = &points[..n_beams * arc];
+            weigh(field, field.log_p(), particles, points, arc, scratch, ll)
+        } else {
+            ll.fill(0.0);
+            0.0
+        };
+        // A silent cone's cost is its sample point's nearest an obstacle: the largest
+        // −ln(1 − f·q). A particle's weight is multiplied by exp(least cost − its cost).
+        let costs = &mut self.free_space_cost;
+        let least = if n_silent > 0 {
+            costs.resize(particles.len(), 0.0);
+            let silent = &silent[..n_silent * free_arc];
+            let table = &self.map.free_space;
+            weigh(field, table, particles, silent, free_arc, scratch, costs);
+            costs.iter().fold(f64::INFINITY, |a, &c| a.min(c))
+        } else {
+            costs.clear();
+            0.0
+        };
         // The averages w_slow and w_fast follow the weighted mean of the per-beam geometric
-        // mean likelihood p_i^(1/beams): the likelihood of all beams would change by orders of
-        // magnitude with the number of readings below the range, and fewer echoes (a corridor
-        // opening up) would look like a kidnapping.
+        // mean likelihood p_i^(1/beams) of the echoes: the likelihood of all beams would change
+        // by orders of magnitude with the number of readings below the range, and fewer echoes
+        // (a corridor opening up) would look like a kidnapping. The silent cones' factors (at
+        // most 1, not densities) are left out of them, and without an echo they stay.
         // w_i ∝ w_i · exp(ll_i − best), computed as the per-beam factor exp((ll_i − best)/beams)
         // to the power beams: one exponential per particle instead of two (the power differs
         // from the exponential by a few units in the last place).
-        let beams = n_beams as f64;
+        let beams = n_beams.max(1) as f64;
         let (mut w_avg, mut total) = (0.0, 0.0);
-        for (w, ll) in self.weights.iter_mut().zip(self.log_likelihood.iter()) {
+        for (i, (w, ll)) in self
+            .weights
+            .iter_mut()
+            .zip(self.log_likelihood.iter())
+            .enumerate()
+        {
             let per_beam = libm::exp((ll - best) / beams);
             w_avg += *w * per_beam;
             *w *= power(per_beam, n_beams);
+            if let Some(cost) = costs.get(i) {
+                *w *= libm::exp(least - cost);
+            }
             total += *w;
         }
         w_avg *= libm::exp(best / beams);
         for w in &mut self.weights {
             *w /= total;
         }
-        if self.w_slow == 0.0 {
+        if n_beams == 0 {
+            // No echo: nothing for the averages.
+        } else if self.w_slow == 0.0 {
             // The first update since a reset starts both averages at the measured value
             // (Thrun et al. start them at 0, which forbids injection for the first
             // ~1/alpha_slow updates, as w_fast rises faster than w_slow).
@@ -665,6 +755,7 @@ struct WeightingScratch {
 /// (the unit test below runs both).
 fn weigh(
     field: &LikelihoodField,
+    table: &[f32],
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
@@ -674,9 +765,27 @@ fn weigh(
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { weigh_avx2(field, particles, points, arc, scratch, log_likelihood) };
+        return unsafe {
+            weigh_avx2(
+                field,
+                table,
+                particles,
+                points,
+                arc,
+                scratch,
+                log_likelihood,
+            )
+        };
     }
-    weigh_arcs(field, particles, points, arc, scratch, log_likelihood)
+    weigh_arcs(
+        field,
+        table,
+        particles,
+        points,
+        arc,
+        scratch,
+        log_likelihood,
+    )
 }
 
 /// [`weigh_arcs`] compiled for AVX2.
@@ -684,20 +793,31 @@ fn weigh(
 #[target_feature(enable = "avx2")]
 fn weigh_avx2(
     field: &LikelihoodField,
+    table: &[f32],
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
     scratch: &mut WeightingScratch,
     log_likelihood: &mut [f64],
 ) -> f64 {
-    weigh_arcs(field, particles, points, arc, scratch, log_likelihood)
+    weigh_arcs(
+        field,
+        table,
+        particles,
+        points,
+        arc,
+        scratch,
+        log_likelihood,
+    )
 }
 
 /// [`weigh_beams`], with a copy of its loops for the default and the axis-only arc sizes,
-/// where the number of points per beam is known to the compiler.
+/// and for a silent cone of the default arc (3 × [`FREE_SPACE_RANGES`] points), where the
+/// number of points per beam is known to the compiler.
 #[inline(always)]
 fn weigh_arcs(
     field: &LikelihoodField,
+    table: &[f32],
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
@@ -705,11 +825,31 @@ fn weigh_arcs(
     log_likelihood: &mut [f64],
 ) -> f64 {
     match arc {
-        1 => weigh_blocks(field, particles, points, 1, scratch, log_likelihood),
-        3 => weigh_blocks(field, particles, points, 3, scratch, log_likelihood),
-        _ => weigh_blocks(field, particles, points, arc, scratch, log_likelihood),
+        1 => weigh_blocks(field, table, particles, points, 1, scratch, log_likelihood),
+        3 => weigh_blocks(field, table, particles, points, 3, scratch, log_likelihood),
+        SILENT_CONE_POINTS => weigh_blocks(
+            field,
+            table,
+            particles,
+            points,
+            SILENT_CONE_POINTS,
+            scratch,
+            log_likelihood,
+        ),
+        _ => weigh_blocks(
+            field,
+            table,
+            particles,
+            points,
+            arc,
+            scratch,
+            log_likelihood,
+        ),
     }
 }
+
+/// The points of a silent cone with the default arc ([`MclConfig::free_space`]).
+const SILENT_CONE_POINTS: usize = 3 * FREE_SPACE_RANGES;
 
 /// Particles per block of [`weigh_beams`]: the scratch of a block (four `f64`, `arc` cells
 /// and a sum per particle; 24 KB with the default 3 arc points) stays in the L1 data cache
@@ -722,6 +862,7 @@ const BLOCK: usize = 512;
 #[inline(always)]
 fn weigh_blocks(
     field: &LikelihoodField,
+    table: &[f32],
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
@@ -733,7 +874,7 @@ fn weigh_blocks(
         .chunks(BLOCK)
         .zip(log_likelihood.chunks_mut(BLOCK))
     {
-        best = best.max(weigh_beams(field, block, points, arc, scratch, lls));
+        best = best.max(weigh_beams(field, table, block, points, arc, scratch, lls));
     }
     best
 }
@@ -753,6 +894,7 @@ fn weigh_blocks(
 #[inline(always)]
 fn weigh_beams(
     field: &LikelihoodField,
+    table: &[f32],
     particles: &[Pose],
     points: &[[f64; 2]],
     arc: usize,
@@ -783,7 +925,7 @@ fn weigh_beams(
     sums.clear();
     sums.resize(n, 0.0);
     cells.resize(arc * n, 0);
-    let (table, indexer) = (field.log_p(), field.indexer());
+    let indexer = field.indexer();
     for beam in points.chunks_exact(arc) {
         let particle = u.iter().zip(v.iter()).zip(cos.iter().zip(sin.iter()));
         for (cells, ((&u, &v), (&c, &s))) in cells.chunks_exact_mut(arc).zip(particle) {
@@ -852,11 +994,12 @@ mod tests {
     /// the floor of the coordinates.
     fn reference(
         field: &LikelihoodField,
+        table: &[f32],
         particles: &[Pose],
         points: &[[f64; 2]],
         arc: usize,
     ) -> Vec<f64> {
-        let far = *field.log_p().last().unwrap();
+        let far = *table.last().unwrap();
         let (nx, ny) = field.distances().shape();
         particles
             .iter()
@@ -871,7 +1014,7 @@ mod tests {
                         let (i, j) = (eu.floor(), ev.floor());
                         let inside = (0.0..nx as f64).contains(&i) && (0.0..ny as f64).contains(&j);
                         let ll = if inside {
-                            field.log_p()[j as usize * nx + i as usize]
+                            table[j as usize * nx + i as usize]
                         } else {
                             far
                         };
@@ -887,11 +1030,15 @@ mod tests {
     /// The portable weighting, and where the CPU has it the AVX2 one, give the reference's
     /// log-likelihoods bit for bit, for particles in and around the raster — 37 of them (the
     /// vector loops' remainders) and 1100 (two whole blocks and a part) — and 1, 3 and 5 arc
-    /// points, with one scratch reused throughout.
+    /// points, with one scratch reused throughout; and so for the silent cones' cost table
+    /// (`free_space`) with their 12 points per cone.
     #[test]
     fn every_weighting_path_is_the_endpoint_by_endpoint_model_bit_for_bit() {
         let maze = Scene::builtin("maze4x4").unwrap();
-        let config = MclConfig::default();
+        let config = MclConfig {
+            free_space: 0.5,
+            ..MclConfig::default()
+        };
         let map = MclMap::new(&maze.colliders(), maze.width(), maze.height(), &config).unwrap();
         let field = map.likelihood_field();
         let scale = 1.0 / field.distances().resolution();
@@ -905,17 +1052,28 @@ mod tests {
                     Pose::new(x, y, (rng.uniform() - 0.5) * std::f64::consts::TAU)
                 })
                 .collect();
-            for arc in [3, 1, 5] {
+            let tables = [(field.log_p(), 3), (field.log_p(), 1), (field.log_p(), 5)];
+            let silent = (&map.free_space[..], 3 * FREE_SPACE_RANGES);
+            assert_eq!(silent.0.len(), field.log_p().len());
+            for (table, arc) in tables.into_iter().chain([silent]) {
                 let points: Vec<[f64; 2]> = (0..7 * arc)
                     .map(|_| {
                         let (r, a) = (rng.uniform() * SONAR_RANGE, rng.uniform() * 7.0);
                         [r * a.cos() * scale, r * a.sin() * scale]
                     })
                     .collect();
-                let want = reference(field, &particles, &points, arc);
+                let want = reference(field, table, &particles, &points, arc);
                 let want_best = want.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 let mut got = vec![0.0; n];
-                let best = weigh_arcs(field, &particles, &points, arc, &mut scratch, &mut got);
+                let best = weigh_arcs(
+                    field,
+                    table,
+                    &particles,
+                    &points,
+                    arc,
+                    &mut scratch,
+                    &mut got,
+                );
                 assert_eq!(got, want, "portable, {n} particles, arc {arc}");
                 assert_eq!(best, want_best);
                 #[cfg(target_arch = "x86_64")]
@@ -923,7 +1081,15 @@ mod tests {
                     got.fill(0.0);
                     // SAFETY: the CPU has AVX2, checked just above.
                     let best = unsafe {
-                        weigh_avx2(field, &particles, &points, arc, &mut scratch, &mut got)
+                        weigh_avx2(
+                            field,
+                            table,
+                            &particles,
+                            &points,
+                            arc,
+                            &mut scratch,
+                            &mut got,
+                        )
                     };
                     assert_eq!(got, want, "avx2, {n} particles, arc {arc}");
                     assert_eq!(best, want_best);

@@ -16,4 +16,7 @@ mod mcl;
 
 pub use distance_field::{DistanceField, MAX_FIELD_CELLS};
 pub use likelihood_field::LikelihoodField;
-pub use mcl::{DEFAULT_MOTION, MAX_ARC_POINTS, MAX_PARTICLES, Mcl, MclConfig, MclMap, Spread};
+pub use mcl::{
+    DEFAULT_MOTION, FREE_SPACE_RANGES, MAX_ARC_POINTS, MAX_FREE_SPACE, MAX_PARTICLES, Mcl,
+    MclConfig, MclMap, Spread,
+};
