@@ -146,29 +146,41 @@ def test_kill_9_while_the_store_is_created_leaves_no_store(tmp_path):
         assert store.config == CONFIG
 
 
+def _point_args(where: Path):
+    return part_study_args(
+        tiny_args(None), where, exp_name="robustness", seed=1, runs=2, task="gridworld",
+        episodes=1, steps=50, scenes=("maze4x4",), learners=("q-sr",),
+    )  # fmt: skip
+
+
 def test_a_study_point_without_a_store_is_started_afresh(tmp_path):
     """A study stopped after marking a point's directory INCOMPLETE, or killed while its
     store was being created, left that directory without a store: running the study again
-    creates the store there (a stand-alone experiment refuses a non-empty directory)."""
+    clears those leftovers and creates the store there (a stand-alone experiment refuses a
+    non-empty directory)."""
     where = tmp_path / "stores" / "point"
     mark_incomplete(where)
     (where / f".{STORE_FILE}.0123456789abcdef.tmp").write_bytes(b"half a store")
-    parent = tiny_args(None)
-    args = part_study_args(
-        parent, where, exp_name="robustness", seed=1, runs=2, task="gridworld",
-        episodes=1, steps=50, scenes=("maze4x4",), learners=("q-sr",),
-    )  # fmt: skip
-    assert args.resume is None and args.overwrite
+    (where / f".{STORE_FILE}.0123456789abcdef.tmp-journal").write_bytes(b"its journal")
+    args = _point_args(where)
+    assert args.resume is None and not args.overwrite
+    assert _left_files(where) == []
     with open_store(args, experiment="robustness", config=CONFIG, conditions=CONDITIONS) as s:
         assert s.config == CONFIG
     assert (where / INCOMPLETE_FILE).is_file()
-    assert not list(where.glob("*.tmp")) and not list(where.glob(".*.tmp"))
-    # Once the store exists, the point is resumed, never replaced.
-    again = part_study_args(
-        parent, where, exp_name="robustness", seed=1, runs=2, task="gridworld",
-        episodes=1, steps=50, scenes=("maze4x4",), learners=("q-sr",),
-    )  # fmt: skip
-    assert again.resume == str(where) and not again.overwrite
+    # Once the store exists, the point is resumed, and nothing of it is cleared.
+    again = _point_args(where)
+    assert again.resume == str(where) and (where / INCOMPLETE_FILE).is_file()
+
+
+def test_a_study_point_with_anything_else_in_it_is_refused_not_cleared(tmp_path):
+    where = tmp_path / "point"
+    mark_incomplete(where)
+    (where / "notes.txt").write_text("mine")
+    args = _point_args(where)
+    with pytest.raises(ValueError, match="not empty"):
+        open_store(args, experiment="robustness", config=CONFIG, conditions=CONDITIONS)
+    assert (where / "notes.txt").read_text() == "mine"
 
 
 def test_a_stand_alone_experiment_still_refuses_a_directory_without_a_store(tmp_path):

@@ -700,7 +700,9 @@ fn model_free_space_costs(mcl: &Mcl, particles: &[Pose], readings: &[f64; 16], f
     let cost = |d: f64| -(1.0 - f * (-0.5 * (d / sigma).powi(2)).exp()).ln();
     let mut cones: Vec<Vec<[f64; 2]>> = Vec::new();
     for (r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
-        if *r < SONAR_RANGE {
+        // At or beyond the range (infinity too); NaN and negative readings are no reading.
+        let at_range = *r >= SONAR_RANGE;
+        if !at_range {
             continue;
         }
         let mut cone = Vec::new();
@@ -745,8 +747,17 @@ fn silent_cones_weigh_particles_by_the_free_space_model() {
     let truth = Pose::new(0.75, 0.75, 0.3);
     let mut readings = [0.0; N_SONARS];
     ring_readings(truth, &targets, &mut readings);
+    // Three echoes made something else: one infinite (a silent cone), one NaN and one
+    // negative (no reading, for either model).
+    let echoes: Vec<usize> = (0..N_SONARS)
+        .filter(|&i| readings[i] < SONAR_RANGE)
+        .collect();
+    assert!(echoes.len() >= 5, "{echoes:?}");
+    readings[echoes[0]] = f64::INFINITY;
+    readings[echoes[1]] = f64::NAN;
+    readings[echoes[2]] = -1.0;
     let silent = readings.iter().filter(|r| **r >= SONAR_RANGE).count();
-    assert!((3..N_SONARS - 2).contains(&silent), "{silent} silent cones");
+    assert!((4..N_SONARS - 2).contains(&silent), "{silent} silent cones");
     let f = 0.6;
     let config = MclConfig {
         particles: 300,
@@ -873,4 +884,26 @@ fn likelihood_averages_follow_the_mean_per_beam_likelihood() {
     // A reset forgets them.
     mcl.reset(Some(truth), &mut Rng::new(5));
     assert_eq!(mcl.likelihood_averages(), (0.0, 0.0));
+}
+
+#[test]
+fn free_space_is_written_out_only_when_it_is_on() {
+    // Off, the key is left out: a configuration (and a run store's hash of it) written
+    // before the option existed is the same as one written now.
+    let off = serde_json::to_value(MclConfig::default()).unwrap();
+    assert!(
+        off.get("free_space").is_none() && off.get("z_hit").is_some(),
+        "{off}"
+    );
+    assert_eq!(
+        serde_json::from_value::<MclConfig>(off).unwrap(),
+        MclConfig::default()
+    );
+    let on = MclConfig {
+        free_space: 0.5,
+        ..MclConfig::default()
+    };
+    let written = serde_json::to_value(on).unwrap();
+    assert_eq!(written["free_space"], 0.5);
+    assert_eq!(serde_json::from_value::<MclConfig>(written).unwrap(), on);
 }

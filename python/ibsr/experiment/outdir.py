@@ -28,6 +28,7 @@ __all__ = [
     "INCOMPLETE_FILE",
     "SUMMARY_FILE",
     "being_written",
+    "clear_unstarted",
     "mark_complete",
     "mark_incomplete",
     "prepare_new",
@@ -68,6 +69,18 @@ def prepare_new(out: Path, *, overwrite: bool) -> None:
                 "or pass --overwrite to replace its contents"
             )
     out.mkdir(parents=True, exist_ok=True)
+
+
+def clear_unstarted(out: Path) -> None:
+    """Remove what a stopped experiment leaves in ``out`` before its store exists: the
+    ``INCOMPLETE`` marker and a half-made store's hidden temporary files (after a kill).
+    Nothing else is touched, and nothing at all once ``out`` holds a store; what else is
+    there still makes :func:`prepare_new` refuse the directory."""
+    if not out.is_dir() or (out / STORE_FILE).exists():
+        return
+    (out / INCOMPLETE_FILE).unlink(missing_ok=True)
+    for leftover in out.glob(f".{STORE_FILE}.*.tmp*"):
+        leftover.unlink(missing_ok=True)
 
 
 def _replace_with_empty(out: Path) -> None:

@@ -285,7 +285,10 @@ class RunStore:
         """The store in directory ``out``; ``FileNotFoundError`` naming it if there is none."""
         path = Path(out) / STORE_FILE
         if not path.is_file():
-            raise FileNotFoundError(f"no run store in {out} (expected {path})")
+            raise FileNotFoundError(
+                f"no run store in {out} (expected {path}); an experiment stopped before its "
+                "store was made starts afresh there with --overwrite"
+            )
         return cls(path, cls._connect(path))
 
     def check_config(self, config: Mapping[str, Any]) -> None:

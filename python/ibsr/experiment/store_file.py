@@ -4,16 +4,18 @@ A new store is built whole (tables, ``meta`` and ``conditions`` rows) in a hidde
 file beside it, ``.runs.sqlite.<hex>.tmp``, and then hard-linked into place, so that a
 Ctrl-C or a kill at any moment leaves no store or a complete one, never a store that
 ``--resume`` cannot read. A link, unlike a rename, never replaces a file: of two processes
-creating one store at once, one is refused. :class:`ibsr.experiment.RunStore` reads and
-writes the store; this module only makes it.
+creating one store at once, one is refused (on a file system without hard links, a rename
+after a last check: a narrow window in which it could replace the other's store).
+:class:`ibsr.experiment.RunStore` reads and writes the store; this module only makes it.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
 import sqlite3
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from ibsr.atomic import fsync_directory
@@ -24,6 +26,11 @@ __all__ = ["SCHEMA", "STORE_FILE", "create_store_file", "transaction"]
 STORE_FILE = "runs.sqlite"
 #: The layout's version (2: the wall-time columns beside the CPU-time ones).
 SCHEMA = 2
+#: What ``os.link`` raises where the file system has no hard links (FAT, some network and
+#: FUSE file systems).
+_NO_HARD_LINKS = frozenset(
+    code for code in (errno.EPERM, errno.ENOTSUP, getattr(errno, "EOPNOTSUPP", None)) if code
+)
 
 #: The statements that create a store's tables.
 _TABLES = (
@@ -57,15 +64,21 @@ class transaction:
         self._db.execute("BEGIN IMMEDIATE")
 
     def __exit__(self, exc_type: object, *rest: object) -> None:
-        self._db.execute("ROLLBACK" if exc_type is not None else "COMMIT")
+        if exc_type is None:
+            self._db.execute("COMMIT")
+        elif self._db.in_transaction:
+            # After SQLITE_FULL or an I/O error SQLite has rolled back already: a ROLLBACK
+            # would raise "no transaction is active" in place of the error itself.
+            self._db.execute("ROLLBACK")
 
 
 def create_store_file(
-    out: Path, meta: Sequence[tuple[str, str]], conditions: Sequence[tuple[object, ...]]
+    out: Path, meta: Sequence[tuple[str, str]], conditions: Iterable[tuple[object, ...]]
 ) -> Path:
     """Create ``out/runs.sqlite`` with these ``meta`` (key, value) and ``conditions`` rows
     (key, scene, scene_label, task, learner, params); its path. A store already there is a
-    ``ValueError`` naming ``--resume``. An exception (Ctrl-C included) leaves no file."""
+    ``ValueError`` naming ``--resume``. An exception (Ctrl-C included) before the store is in
+    place leaves no file."""
     path = out / STORE_FILE
     if path.exists():
         raise _store_exists(out)
@@ -110,7 +123,9 @@ def _link_into_place(tmp: Path, path: Path, out: Path) -> None:
         os.link(tmp, path)
     except FileExistsError:
         raise _store_exists(out) from None
-    except OSError:
+    except OSError as e:
+        if e.errno not in _NO_HARD_LINKS:
+            raise
         if path.exists():
             raise _store_exists(out) from None
         os.replace(tmp, path)

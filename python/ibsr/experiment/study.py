@@ -19,7 +19,7 @@ from typing import IO, Any, TypeVar
 
 from ibsr.experiment.backends import Backend, LocalBackend, Rows
 from ibsr.experiment.environment import environment_info
-from ibsr.experiment.outdir import mark_complete, mark_incomplete, prepare_new
+from ibsr.experiment.outdir import clear_unstarted, mark_complete, mark_incomplete, prepare_new
 from ibsr.experiment.progress import RunProgress
 from ibsr.experiment.ray_backend import RayBackend
 from ibsr.experiment.settings import BACKENDS, ReproduceArgs, SweepArgs, output_dir
@@ -67,14 +67,15 @@ def part_study_args(parent: Any, where: Path, **fields: Any) -> ReproduceArgs:
     experiment name, seed, runs, task, protocol, scenes and learners of the store).
 
     A store directory without a store is one whose point never started (a study stopped
-    after marking it ``INCOMPLETE``, or killed while creating its store, leaves nothing
-    else): it is started afresh, replacing what is there, where a stand-alone experiment
-    would refuse the non-empty directory."""
+    after marking it ``INCOMPLETE``, or killed while creating its store): those leftovers
+    are removed (:func:`~ibsr.experiment.outdir.clear_unstarted`) and the point starts
+    afresh there; anything else in it is still refused, never deleted."""
     stored = (where / STORE_FILE).exists()
+    if not stored:
+        clear_unstarted(where)
     return ReproduceArgs(
         out=str(where),
         resume=str(where) if stored else None,
-        overwrite=not stored,
         threads=parent.threads,
         bootstrap=parent.bootstrap,
         no_trajectory=True,

@@ -81,7 +81,13 @@ pub struct MclConfig {
     /// whose map puts a wall in a silent cone loses weight. `f` is the chance that an
     /// obstacle in the cone echoes (1 − the rate of specular misses and dropouts). Off by
     /// default: it costs a second weighing, and it changes the filter measured in
-    /// docs/design.md §6.2.
+    /// docs/design.md §6.2. The model takes a silent reading as exact: the outermost arc lies
+    /// at the range itself, so an obstacle just beyond it (within about 2 σ_hit) still costs
+    /// a particle some weight, and with sonar range noise (`noise.range_std`) readings near
+    /// the range are clamped to it and read as silent. Left out of a configuration written
+    /// out while 0, so that configurations (and the run stores that hash them) written before
+    /// it existed are unchanged.
+    #[serde(skip_serializing_if = "is_zero")]
     pub free_space: f64,
     /// Rate of the slow average of the measurement likelihood (default 0.001; in (0, 1)).
     pub alpha_slow: f64,
@@ -133,6 +139,11 @@ impl Default for MclConfig {
             initial_std_theta: 0.05,
         }
     }
+}
+
+/// Whether an option that is off at 0 is off (serde: such a field is not written out).
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 /// Checks that `value` is a finite number in `[0, 1]`.
@@ -391,8 +402,10 @@ pub struct Mcl {
     weights: Vec<f64>,
     /// Scratch: per-particle log-likelihoods, then resampled particles.
     log_likelihood: Vec<f64>,
-    /// Scratch: per-particle costs of the readings at the range ([`MclConfig::free_space`]).
+    /// Scratch: per-particle costs of the readings at the range ([`MclConfig::free_space`]),
+    /// and the sample points of those readings' cones (robot frame, cell units).
     free_space_cost: Vec<f64>,
+    silent_points: Vec<[f64; 2]>,
     resampled: Vec<Pose>,
     /// Scratch of the weighting.
     weighting: WeightingScratch,
@@ -447,6 +460,7 @@ impl Mcl {
             weights: vec![1.0 / n as f64; n],
             log_likelihood: vec![0.0; n],
             free_space_cost: Vec::new(),
+            silent_points: Vec::new(),
             resampled: Vec::with_capacity(n),
             weighting: WeightingScratch::default(),
             w_slow: 0.0,
@@ -510,7 +524,7 @@ impl Mcl {
     }
 
     /// The slow and the fast averages `(w_slow, w_fast)` of the measurement likelihood
-    /// (augmented MCL; both 0 after a reset, until the first update with readings): when the
+    /// (augmented MCL; both 0 after a reset, until the first update with an echo): when the
     /// fast one falls below the slow one, resampling replaces a fraction
     /// `1 − w_fast/w_slow` of the particles by random free poses. What each update averages
     /// is the weighted mean over the particles of the per-beam geometric mean likelihood
@@ -554,7 +568,8 @@ impl Mcl {
         // The cones of the readings at the range, when they count (free_space > 0): each
         // one beam of FREE_SPACE_RANGES arcs.
         let free_arc = arc * FREE_SPACE_RANGES;
-        let mut silent = [[0.0; 2]; N_SONARS * MAX_ARC_POINTS * FREE_SPACE_RANGES];
+        let silent = &mut self.silent_points;
+        silent.clear();
         let mut n_silent = 0;
         let free_space = !self.map.free_space.is_empty();
         for (&r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
@@ -566,9 +581,7 @@ impl Mcl {
             } else if free_space && r >= SONAR_RANGE {
                 for j in 0..FREE_SPACE_RANGES {
                     let range = SONAR_RANGE * (j + 1) as f64 / FREE_SPACE_RANGES as f64;
-                    for k in 0..arc {
-                        silent[n_silent * free_arc + j * arc + k] = arc_point(m, range, k);
-                    }
+                    silent.extend((0..arc).map(|k| arc_point(m, range, k)));
                 }
                 n_silent += 1;
             }
@@ -576,7 +589,8 @@ impl Mcl {
         if n_beams == 0 && n_silent == 0 {
             return;
         }
-        let (particles, scratch) = (&self.particles, &mut self.weighting);
+        let (particles, scratch, silent) =
+            (&self.particles, &mut self.weighting, &self.silent_points);
         let ll = &mut self.log_likelihood;
         let best = if n_beams > 0 {
             let points = &points[..n_beams * arc];
@@ -590,7 +604,6 @@ impl Mcl {
         let costs = &mut self.free_space_cost;
         let least = if n_silent > 0 {
             costs.resize(particles.len(), 0.0);
-            let silent = &silent[..n_silent * free_arc];
             let table = &self.map.free_space;
             weigh(field, table, particles, silent, free_arc, scratch, costs);
             costs.iter().fold(f64::INFINITY, |a, &c| a.min(c))
@@ -741,10 +754,10 @@ struct WeightingScratch {
     v: Vec<f64>,
     cos: Vec<f64>,
     sin: Vec<f64>,
-    /// The likelihood table's indices of one beam's arc points: `arc` per particle, particle
+    /// The table's indices of one beam's arc points: `arc` per particle, particle
     /// by particle.
     cells: Vec<u32>,
-    /// The sums of the beams' log-likelihoods so far.
+    /// The sums over the beams so far (log-likelihoods, or costs).
     sums: Vec<f32>,
 }
 
@@ -852,13 +865,13 @@ fn weigh_arcs(
 const SILENT_CONE_POINTS: usize = 3 * FREE_SPACE_RANGES;
 
 /// Particles per block of [`weigh_beams`]: the scratch of a block (four `f64`, `arc` cells
-/// and a sum per particle; 24 KB with the default 3 arc points) stays in the L1 data cache
-/// through the beams' passes, and a filter's scratch does not grow with its particles.
+/// and a sum per particle; 24 KB with the default 3 arc points, 43 KB for the 12 points of a
+/// silent cone) stays in the L1 data cache (or nearly) through the beams' passes, and a
+/// filter's scratch does not grow with its particles.
 const BLOCK: usize = 512;
 
-/// [`weigh_beams`] block by block of [`BLOCK`] particles; returns the largest
-/// log-likelihood. Each particle's is computed from its own pose alone, so the blocks do not
-/// change it.
+/// [`weigh_beams`] block by block of [`BLOCK`] particles; returns the largest sum. Each
+/// particle's is computed from its own pose alone, so the blocks do not change it.
 #[inline(always)]
 fn weigh_blocks(
     field: &LikelihoodField,
@@ -879,9 +892,11 @@ fn weigh_blocks(
     best
 }
 
-/// Stores in `log_likelihood` each particle's log-likelihood of the beams, `arc` points each
-/// in `points` (robot frame, cell units): a beam's is that of its likeliest point, summed
-/// over the beams in order; returns the largest.
+/// Stores in `log_likelihood` each particle's sum over the beams, `arc` points each in
+/// `points` (robot frame, cell units), of the largest `table` entry among a beam's points'
+/// cells, in beam order; returns the largest sum. With the likelihood field's `ln p` table
+/// that is the log-likelihood of the echoes (a beam's likeliest point); with the free-space
+/// cost table, the cost of the silent cones (a cone's point nearest an obstacle).
 ///
 /// Beam by beam over all the particles (rather than particle by particle): the cells of a
 /// beam's arc points for every particle come from one branch-free loop over the particles
