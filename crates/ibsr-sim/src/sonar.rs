@@ -355,7 +355,9 @@ pub fn count_within(readings: &[f64], d: f64) -> usize {
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SonarNoise {
-    /// Standard deviation of the additive Gaussian range noise (m); 0 = none.
+    /// Standard deviation of the additive Gaussian range noise of an echo (m); 0 = none. A
+    /// reading at the range (no echo) has none: noise there would make phantom echoes just
+    /// short of the range.
     pub range_std: f64,
     /// Probability that a reading drops out (reads the range); 0 = never.
     pub dropout: f64,
@@ -428,6 +430,9 @@ impl SonarNoise {
     }
 
     /// Applies the noise to every reading, drawing from `rng`; results stay in `[0, range]`.
+    /// Range noise perturbs echoes only: a reading at the range (no echo) stays there, as a
+    /// sonar that hears nothing reports its range. Its normal deviate is drawn all the same,
+    /// so that every reading draws the same numbers whatever the readings are.
     pub fn apply(&self, readings: &mut [f64], range: f64, rng: &mut Rng) {
         if !self.is_active() {
             return; // draw nothing: noise-free runs consume no random numbers
@@ -436,7 +441,10 @@ impl SonarNoise {
             if self.dropout > 0.0 && rng.uniform() < self.dropout {
                 *r = range;
             } else if self.range_std > 0.0 {
-                *r = (*r + self.range_std * rng.normal()).clamp(0.0, range);
+                let deviate = rng.normal();
+                if *r < range {
+                    *r = (*r + self.range_std * deviate).clamp(0.0, range);
+                }
             }
         }
     }

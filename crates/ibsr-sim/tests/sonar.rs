@@ -420,18 +420,23 @@ fn noise_is_active_exactly_when_a_parameter_is_positive() {
 #[test]
 fn noise_draws_exactly_the_numbers_of_its_definition() {
     // Written here from the definition: per reading, a dropout draw (if dropout > 0) that
-    // reads the range when below `dropout`, else (if range_std > 0) `r + std·N(0, 1)`
-    // clamped to [0, range]; nothing is drawn for a parameter that is 0.
+    // reads the range when below `dropout`, else (if range_std > 0) a normal deviate, which
+    // an echo (a reading below the range) gets as `r + std·N(0, 1)` clamped to [0, range]
+    // and a reading at the range ignores; nothing is drawn for a parameter that is 0.
     let reference = |noise: &SonarNoise, readings: &mut [f64], rng: &mut ibsr_core::Rng| {
         for r in readings.iter_mut() {
             if noise.dropout > 0.0 && rng.uniform() < noise.dropout {
                 *r = 1.0;
             } else if noise.range_std > 0.0 {
-                *r = (*r + noise.range_std * rng.normal()).clamp(0.0, 1.0);
+                let deviate = rng.normal();
+                if *r < 1.0 {
+                    *r = (*r + noise.range_std * deviate).clamp(0.0, 1.0);
+                }
             }
         }
     };
-    let clean: [f64; 16] = std::array::from_fn(|i| 0.05 * i as f64);
+    // Every fourth reading at the range (no echo).
+    let clean: [f64; 16] = std::array::from_fn(|i| if i % 4 == 3 { 1.0 } else { 0.05 * i as f64 });
     for (range_std, dropout) in [(0.05, 0.0), (0.0, 0.5), (0.05, 0.3)] {
         let noise = SonarNoise {
             range_std,
@@ -447,6 +452,19 @@ fn noise_draws_exactly_the_numbers_of_its_definition() {
             assert_eq!(got, want, "{noise:?}, seed {seed}");
             assert_eq!(rng, twin, "the same numbers were drawn");
         }
+    }
+    // Range noise never moves a reading at the range (no phantom echo just short of it),
+    // and moves echoes.
+    let noisy = SonarNoise {
+        range_std: 0.2,
+        ..SonarNoise::default()
+    };
+    let mut rng = ibsr_core::Rng::new(5);
+    for _ in 0..1000 {
+        let mut pair = [1.0, 0.5];
+        noisy.apply(&mut pair, 1.0, &mut rng);
+        assert_eq!(pair[0], 1.0);
+        assert_ne!(pair[1], 0.5);
     }
     // A dropout probability equal to the drawn number does not drop: the test is `u < p`.
     let mut rng = ibsr_core::Rng::new(11);
