@@ -36,6 +36,20 @@ fn sparse_scatter() -> Scene {
     .unwrap()
 }
 
+/// Mean over seeds 0..8 of the mean localisation error of 200 random grid moves in
+/// [`sparse_scatter`], for the grid task configured by `json`.
+fn sparse_mean_error(json: &str) -> f64 {
+    let mut task =
+        GridTask::new(sparse_scatter(), GridTaskConfig::from_json(json).unwrap()).unwrap();
+    let mut total = 0.0;
+    for seed in 0..8 {
+        rollout(&mut task, seed, 200);
+        let e = task.localisation_errors();
+        total += e.iter().sum::<f64>() / e.len() as f64 / 8.0;
+    }
+    total
+}
+
 /// Random moves from `seed`: the transitions and the true and estimated poses after each.
 fn rollout(task: &mut impl Env, seed: u64, steps: usize) -> Vec<(ibsr_core::Transition, [f64; 2])> {
     task.reset(seed).unwrap();
@@ -258,19 +272,7 @@ fn the_filter_models_the_tasks_odometry_noise_unless_told_otherwise() {
     // Where it matters: a sparse scene (the robustness study's base, 7 sticks in 6 x 6 m),
     // where the 1 m sonar often sees nothing and a model wider than the robot's drift
     // spreads the particles for nothing. Mean error over seeds 0–7 of 200 random moves.
-    let scene = sparse_scatter();
-    let error = |json: &str| {
-        let mut task =
-            GridTask::new(scene.clone(), GridTaskConfig::from_json(json).unwrap()).unwrap();
-        let mut total = 0.0;
-        for seed in 0..8 {
-            rollout(&mut task, seed, 200);
-            let e = task.localisation_errors();
-            total += e.iter().sum::<f64>() / e.len() as f64 / 8.0;
-        }
-        total
-    };
-    let (matched, wider) = (error(&unset), error(&wide));
+    let (matched, wider) = (sparse_mean_error(&unset), sparse_mean_error(&wide));
     // Measured: matched 0.50 m, wide 2.25 m.
     eprintln!("mean error in the scatter scene: matched {matched:.3} m, wide {wider:.3} m");
     assert!(matched < 0.5 * wider, "matched {matched} vs wide {wider}");
@@ -281,20 +283,10 @@ fn silent_cones_make_the_filter_track_better_in_a_sparse_scene() {
     // The robustness study's base scene (7 sticks in 6 x 6 m) at its MCL point's odometry
     // noise: the 1 m sonar mostly reads its range, which the likelihood field ignores and
     // `free_space` weighs. Mean error over seeds 0-7 of 200 random moves.
-    let scene = sparse_scatter();
     let error = |free_space: f64| {
-        let json = format!(
+        sparse_mean_error(&format!(
             r#"{{"pose_source": "mcl", "odometry": {{"alpha": [0.005, 0.005, 0.005, 0.005]}}, "mcl": {{"free_space": {free_space}}}}}"#
-        );
-        let mut task =
-            GridTask::new(scene.clone(), GridTaskConfig::from_json(&json).unwrap()).unwrap();
-        let mut total = 0.0;
-        for seed in 0..8 {
-            rollout(&mut task, seed, 200);
-            let e = task.localisation_errors();
-            total += e.iter().sum::<f64>() / e.len() as f64 / 8.0;
-        }
-        total
+        ))
     };
     let (without, with) = (error(0.0), error(0.5));
     // Measured: 1.52 m without, 0.74 m with.
