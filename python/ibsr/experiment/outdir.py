@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ibsr.atomic import atomic_write
-from ibsr.experiment.store import STORE_FILE
+from ibsr.experiment.store_file import STORE_FILE, TEMPORARY_FILES
 
 __all__ = [
     "INCOMPLETE_FILE",
@@ -79,7 +79,7 @@ def clear_unstarted(out: Path) -> None:
     if not out.is_dir() or (out / STORE_FILE).exists():
         return
     (out / INCOMPLETE_FILE).unlink(missing_ok=True)
-    for leftover in out.glob(f".{STORE_FILE}.*.tmp*"):
+    for leftover in out.glob(TEMPORARY_FILES):
         leftover.unlink(missing_ok=True)
 
 

@@ -20,10 +20,13 @@ from pathlib import Path
 
 from ibsr.atomic import fsync_directory
 
-__all__ = ["SCHEMA", "STORE_FILE", "create_store_file", "transaction"]
+__all__ = ["SCHEMA", "STORE_FILE", "TEMPORARY_FILES", "create_store_file", "transaction"]
 
 #: The store's file name inside an experiment's output directory.
 STORE_FILE = "runs.sqlite"
+#: The files of a store being made (left by a kill), as a glob: the temporary store
+#: ``.runs.sqlite.<hex>.tmp`` and its rollback journal.
+TEMPORARY_FILES = f".{STORE_FILE}.*.tmp*"
 #: The layout's version (2: the wall-time columns beside the CPU-time ones).
 SCHEMA = 2
 #: What ``os.link`` raises where the file system has no hard links (FAT, some network and

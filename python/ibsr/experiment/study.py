@@ -70,9 +70,8 @@ def part_study_args(parent: Any, where: Path, **fields: Any) -> ReproduceArgs:
     after marking it ``INCOMPLETE``, or killed while creating its store): those leftovers
     are removed (:func:`~ibsr.experiment.outdir.clear_unstarted`) and the point starts
     afresh there; anything else in it is still refused, never deleted."""
+    clear_unstarted(where)
     stored = (where / STORE_FILE).exists()
-    if not stored:
-        clear_unstarted(where)
     return ReproduceArgs(
         out=str(where),
         resume=str(where) if stored else None,

@@ -570,7 +570,6 @@ impl Mcl {
         let free_arc = arc * FREE_SPACE_RANGES;
         let silent = &mut self.silent_points;
         silent.clear();
-        let mut n_silent = 0;
         let free_space = !self.map.free_space.is_empty();
         for (&r, m) in readings.iter().zip(SONAR_MOUNTS.iter()) {
             if (0.0..SONAR_RANGE).contains(&r) {
@@ -583,10 +582,9 @@ impl Mcl {
                     let range = SONAR_RANGE * (j + 1) as f64 / FREE_SPACE_RANGES as f64;
                     silent.extend((0..arc).map(|k| arc_point(m, range, k)));
                 }
-                n_silent += 1;
             }
         }
-        if n_beams == 0 && n_silent == 0 {
+        if n_beams == 0 && silent.is_empty() {
             return;
         }
         let (particles, scratch, silent) =
@@ -602,7 +600,7 @@ impl Mcl {
         // A silent cone's cost is its sample point's nearest an obstacle: the largest
         // −ln(1 − f·q). A particle's weight is multiplied by exp(least cost − its cost).
         let costs = &mut self.free_space_cost;
-        let least = if n_silent > 0 {
+        let least = if !silent.is_empty() {
             costs.resize(particles.len(), 0.0);
             let table = &self.map.free_space;
             weigh(field, table, particles, silent, free_arc, scratch, costs);
@@ -620,21 +618,17 @@ impl Mcl {
         // to the power beams: one exponential per particle instead of two (the power differs
         // from the exponential by a few units in the last place).
         let beams = n_beams.max(1) as f64;
-        let (mut w_avg, mut total) = (0.0, 0.0);
-        for (i, (w, ll)) in self
-            .weights
-            .iter_mut()
-            .zip(self.log_likelihood.iter())
-            .enumerate()
-        {
+        let mut w_avg = 0.0;
+        for (w, ll) in self.weights.iter_mut().zip(self.log_likelihood.iter()) {
             let per_beam = libm::exp((ll - best) / beams);
             w_avg += *w * per_beam;
             *w *= power(per_beam, n_beams);
-            if let Some(cost) = costs.get(i) {
-                *w *= libm::exp(least - cost);
-            }
-            total += *w;
         }
+        // The silent cones' factors (no cost without them: `costs` is empty).
+        for (w, cost) in self.weights.iter_mut().zip(costs.iter()) {
+            *w *= libm::exp(least - cost);
+        }
+        let total: f64 = self.weights.iter().sum();
         w_avg *= libm::exp(best / beams);
         for w in &mut self.weights {
             *w /= total;
